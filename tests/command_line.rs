@@ -62,6 +62,18 @@ fn bad_scenarios_fail_with_the_place_named_and_leave_outputs_intact() {
             "line 3",
             "rules.max_steps",
         ),
+        (
+            "sample_rate.toml",
+            "name = \"x\"\n[audio.acoustics]\nsample_rate = 0\n",
+            "line 3",
+            "audio.acoustics.sample_rate",
+        ),
+        (
+            "background.toml",
+            "name = \"x\"\n[audio]\nbackground = \"thunder\"\n",
+            "line 3",
+            "audio.background",
+        ),
     ];
     for (file, text, place, key) in cases {
         let path = write_scenario(directory.path(), file, text);
@@ -74,6 +86,22 @@ fn bad_scenarios_fail_with_the_place_named_and_leave_outputs_intact() {
         );
         assert!(!stderr.contains("panicked"), "{stderr}");
     }
+    // A sound file that is not a WAV is named, with the scenario key that points to it.
+    let not_a_wav = directory.path().join("chair.wav");
+    std::fs::write(&not_a_wav, "not a wav").unwrap();
+    let text = format!(
+        "name = \"x\"\n[world]\ntrain_scenes = 1\nval_unseen_scenes = 1\n[audio.sounds]\nchair = {:?}\n",
+        not_a_wav.display().to_string()
+    );
+    let path = write_scenario(directory.path(), "wav.toml", &text);
+    let result = vxn_engine(&["run", &path, "--output", output.to_str().unwrap()], "2");
+    let stderr = String::from_utf8_lossy(&result.stderr);
+    assert_eq!(result.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("audio.sounds") && stderr.contains(&not_a_wav.display().to_string()),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
     let missing = directory.path().join("missing.toml").display().to_string();
     let result = vxn_engine(&["run", &missing], "2");
     assert_eq!(result.status.code(), Some(1));
@@ -117,5 +145,54 @@ fn one_and_two_threads_write_the_same_bytes() {
             let two = std::fs::read(outputs[policy + 2].join(file)).unwrap();
             assert!(one == two, "{file} differs between 1 and 2 threads");
         }
+    }
+}
+
+#[test]
+fn the_audio_command_puts_the_target_on_the_side_it_is() {
+    let directory = tempfile::tempdir().unwrap();
+    let scenario = write_scenario(
+        directory.path(),
+        "audio.toml",
+        &format!("{SMALL}\n[audio.acoustics]\nray_count = 500\nmax_duration_seconds = 0.5\n"),
+    );
+    let output = directory.path().join("audio");
+    let result = vxn_engine(
+        &["audio", &scenario, "--output", output.to_str().unwrap()],
+        "2",
+    );
+    assert!(
+        result.status.success(),
+        "{}",
+        String::from_utf8_lossy(&result.stderr)
+    );
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(output.join("listening.json")).unwrap()).unwrap();
+    let listeners = summary.as_array().unwrap();
+    // One listener per task, then the audio-goal target beside the listener on each side.
+    assert_eq!(listeners.len(), 6);
+    for listener in listeners {
+        let wav = hound::WavReader::open(output.join(listener["wav"].as_str().unwrap())).unwrap();
+        assert_eq!(wav.spec().channels, 2);
+        assert_eq!(wav.spec().sample_rate, 16_000);
+        assert!(wav.duration() >= 16_000);
+        if let Some(picture) = listener["spectrogram"].as_str() {
+            assert!(output.join(picture).exists());
+        }
+    }
+    for (listener, sign) in [(&listeners[4], 1.0), (&listeners[5], -1.0)] {
+        assert!(listener["line_of_sight"].as_bool().unwrap());
+        let azimuth = listener["source_azimuth_degrees"].as_f64().unwrap();
+        assert!((azimuth - sign * 90.0).abs() < 1e-3, "{listener}");
+        // The direct sound is louder and earlier at the ear facing the source.
+        let level = listener["first_arrival_left_over_right_db"]
+            .as_f64()
+            .unwrap();
+        let lead = listener["first_arrival_left_lead_ms"].as_f64().unwrap();
+        assert!(sign * level > 3.0, "{listener}");
+        assert!(sign * lead > 0.3 && sign * lead < 0.8, "{listener}");
+    }
+    for file in ["impulse_response.wav", "impulse_response.png"] {
+        assert!(output.join(file).exists(), "{file}");
     }
 }

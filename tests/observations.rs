@@ -1,15 +1,21 @@
-//! The render plugin's glue: every slot's panorama is its camera at body height and heading, and
-//! an image-goal episode's goal image is sub-view 0 taken at the goal pose.
+//! The observation plugins' glue: every slot's panorama is its camera at body height and heading,
+//! and an image-goal episode's goal image is sub-view 0 taken at the goal pose; every slot hears
+//! its episode's sounding object from where it stands, and an audio-goal episode's goal sound is
+//! its first observation.
 
 mod support;
 
 use vxn_components::{AgentBody, AgentPose, EpisodeSlot, TargetDescription, Task};
 use vxn_engine::episode_sets::training_source;
 use vxn_engine::simulation::{Engine, EngineSettings, WorldData, builtin_policy};
+use vxn_systems::acoustics::{
+    AudioConfig, AudioObservations, AudioObserver, AudioWorld, ListenerState, emitter_position,
+};
 use vxn_systems::episodes::ActiveEpisode;
 use vxn_systems::render::{
     ObservationRenderer, PanoramaCamera, RenderConfig, RenderWorld, VisualObservations, render_view,
 };
+use vxn_systems::scene::SceneLibrary;
 
 #[test]
 fn panoramas_and_goal_images_are_taken_from_the_slots_poses() {
@@ -76,4 +82,90 @@ fn panoramas_and_goal_images_are_taken_from_the_slots_poses() {
         }
     }
     assert!(checked_goal_images > 0);
+}
+
+/// A small audio setting that computes quickly in the dev profile.
+fn quick_audio(background: &str) -> AudioConfig {
+    let mut config = AudioConfig {
+        background: background.to_owned(),
+        ..AudioConfig::default()
+    };
+    config.acoustics.ray_count = 200;
+    config.acoustics.image_source_order = 1;
+    config.acoustics.image_source_search_rays = 200;
+    config.acoustics.max_duration_seconds = 0.3;
+    config.listening.response_block_points = 2;
+    config
+}
+
+#[test]
+fn slots_hear_their_episodes_sounding_objects_where_they_stand() {
+    let mut scenario = support::small_scenario(4);
+    scenario.audio = Some(quick_audio("silent"));
+    let world = WorldData::build(&scenario);
+    let source = training_source(&scenario, &world, &[Task::AudioGoal, Task::ObjectGoal]).unwrap();
+    let slots = 6;
+    let policy = builtin_policy(vxn_agents::PolicyKind::Random, slots, scenario.seed);
+    let settings = EngineSettings {
+        slots: slots as u32,
+        seed: scenario.seed,
+        locomotion: scenario.bench.locomotion,
+        source,
+        policy,
+    };
+    let mut engine = Engine::new(&scenario, world, settings).unwrap();
+    let (mut checked_goal_sounds, mut checked_silences) = (0, 0);
+    for step in 0..5u64 {
+        engine.step();
+        let world = &mut engine.app.world;
+        let mut query = world.query::<(&EpisodeSlot, &ActiveEpisode, &AgentPose)>();
+        let scenes = &world.resource::<SceneLibrary>().scenes;
+        let audio = world.resource::<AudioWorld>();
+        let observations = world.resource::<AudioObservations>();
+        assert_eq!(observations.observation_len, 12 * 65 * 26 * 2);
+        assert_eq!(
+            observations.spectrograms.len(),
+            slots * observations.observation_len
+        );
+        for (slot, active, pose) in query.iter(world) {
+            let slot = slot.0 as usize;
+            let prepared = active.current.as_ref().unwrap();
+            let episode = &prepared.episode;
+            let observation = observations.observation(slot);
+            if episode.task != Task::AudioGoal {
+                // The background is silent: only audio-goal targets sound.
+                assert!(observation.iter().all(|&value| value == 0.0));
+                assert!(observations.listener(slot).is_none());
+                checked_silences += 1;
+                continue;
+            }
+            let object = &scenes[episode.scene as usize].objects[episode.sound.instance as usize];
+            let expected = ListenerState {
+                scene: episode.scene as usize,
+                source: emitter_position(object),
+                sound: episode.sound.sound,
+                position: pose.position,
+                yaw: pose.yaw,
+                step: step - active.started_at_step,
+            };
+            assert_eq!(observations.listener(slot), Some(&expected));
+            // The observation is the observer's own for that listener.
+            let mut alone = AudioObserver::new(
+                quick_audio("silent").acoustics,
+                quick_audio("silent").listening,
+            )
+            .unwrap();
+            let mut heard = vec![0.0; observations.observation_len];
+            alone
+                .observe(audio.scenes(), audio.sounds(), &[expected], &mut heard)
+                .unwrap();
+            assert_eq!(observation, &heard[..]);
+            assert!(observation.iter().any(|&value| value > 0.0));
+            if active.started_at_step == step {
+                assert_eq!(observations.goal_sound(slot), observation);
+                checked_goal_sounds += 1;
+            }
+        }
+    }
+    assert!(checked_goal_sounds > 0 && checked_silences > 0);
 }

@@ -1,4 +1,4 @@
-//! The command-line interface: `run`, `bench`, `render`, `agent info` and `dataset generate`.
+//! The command-line interface: `run`, `bench`, `render`, `audio`, `agent info` and `dataset generate`.
 
 use std::path::PathBuf;
 
@@ -50,6 +50,19 @@ enum Action {
         output: PathBuf,
         /// Episodes per task.
         #[arg(long, default_value_t = 2)]
+        episodes: u32,
+    },
+    /// Write what the agents of a few val_seen episodes of every task hear at their start: a
+    /// stereo WAV and a spectrogram PNG each, a JSON summary of where each source is, and one
+    /// binaural room impulse response as WAV and plot.
+    Audio {
+        /// The scenario TOML file (its `[audio]` table, or the default audio settings).
+        scenario: PathBuf,
+        /// Directory to write into.
+        #[arg(long)]
+        output: PathBuf,
+        /// Episodes per task.
+        #[arg(long, default_value_t = 1)]
         episodes: u32,
     },
     /// The learned agents (VIENNA, Seq2Seq).
@@ -131,6 +144,11 @@ impl Command {
                 output,
                 episodes,
             } => commands::render(&scenario, &output, episodes),
+            Action::Audio {
+                scenario,
+                output,
+                episodes,
+            } => commands::audio(&scenario, &output, episodes),
             Action::Dataset {
                 action:
                     DatasetAction::Generate {

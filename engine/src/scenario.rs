@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use vxn_agents::PolicyKind;
 use vxn_components::{AgentBody, RewardWeights, Split, Task, TaskRules};
+use vxn_systems::acoustics::AudioConfig;
 use vxn_systems::locomotion::LocomotionMode;
 use vxn_systems::navigation::NavigationConfig;
 use vxn_systems::render::RenderConfig;
@@ -45,6 +46,9 @@ pub struct Scenario {
     /// Panoramic RGB-D observations: rendered every step when this table is present.
     #[serde(default)]
     pub render: Option<RenderConfig>,
+    /// Binaural audio observations: made every step when this table is present.
+    #[serde(default)]
+    pub audio: Option<AudioConfig>,
     /// What `vxn-engine run` evaluates.
     #[serde(default)]
     pub run: RunConfig,
@@ -296,6 +300,9 @@ impl Scenario {
         checks.positive("reward.voxel_size", self.reward.voxel_size, 0.1, 100.0);
         if let Some(Err((key, message))) = self.render.as_ref().map(RenderConfig::validate) {
             checks.fail(format!("render.{key}"), message);
+        }
+        if let Some(Err((key, message))) = self.audio.as_ref().map(AudioConfig::validate) {
+            checks.fail(format!("audio.{key}"), message);
         }
         if let Err((key, message)) = self.episodes.validate() {
             checks.fail(format!("episodes.{key}"), message);

@@ -5,6 +5,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 use vxn_agents::{OraclePolicy, Policy, PolicyKind, RandomPolicy};
+use vxn_systems::acoustics::{AudioPlugin, AudioSetupError, AudioWorld};
 use vxn_systems::episodes::{EpisodeSource, EpisodesPlugin, spawn_slots};
 use vxn_systems::locomotion::{Locomotion, LocomotionMode, LocomotionPlugin, RapierLocomotion};
 use vxn_systems::metrics::{MetricsPlugin, MetricsSummary};
@@ -74,6 +75,15 @@ pub struct EngineSettings {
     pub policy: Box<dyn Policy>,
 }
 
+/// Why an engine cannot be assembled from a scenario.
+#[derive(Debug, thiserror::Error)]
+pub enum EngineError {
+    #[error(transparent)]
+    Render(#[from] RenderError),
+    #[error(transparent)]
+    Audio(#[from] AudioSetupError),
+}
+
 /// A simulation ready to step: the ECS app with the default plugins, the world data as resources,
 /// one entity per slot, and the policy.
 pub struct Engine {
@@ -82,12 +92,13 @@ pub struct Engine {
 
 impl Engine {
     /// Assembles an engine; further plugins may be added before the first step. Fails when the
-    /// scenario asks for a renderer this machine cannot provide (e.g. no GPU adapter for wgpu).
+    /// scenario asks for a renderer this machine cannot provide (e.g. no GPU adapter for wgpu),
+    /// or for sounds that cannot be read.
     pub fn new(
         scenario: &Scenario,
         world: WorldData,
         settings: EngineSettings,
-    ) -> Result<Engine, RenderError> {
+    ) -> Result<Engine, EngineError> {
         let mut app = SimulationApp::new();
         let locomotion = match settings.locomotion {
             LocomotionMode::Grid => Locomotion::Grid,
@@ -107,6 +118,10 @@ impl Engine {
                 renderer,
             })
             .add_plugin(RenderPlugin);
+        }
+        if let Some(config) = &scenario.audio {
+            app.insert_resource(AudioWorld::new(config, &world.scenes)?)
+                .add_plugin(AudioPlugin);
         }
         app.insert_resource(scenario.agent.clone())
             .insert_resource(scenario.rules.clone())

@@ -1,12 +1,14 @@
 //! The commands of the command line, one file each.
 
 mod agent_info;
+mod audio;
 mod bench;
 mod generate_dataset;
 mod render;
 mod run;
 
 pub use agent_info::agent_info;
+pub use audio::audio;
 pub use bench::{BenchReport, bench, measure};
 pub use generate_dataset::generate_dataset;
 pub use render::render;

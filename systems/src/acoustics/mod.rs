@@ -1,7 +1,7 @@
 //! Geometric room acoustics and binaural audio observations: room impulse responses computed
 //! from a scene's triangles and materials, their binaural rendering for a listener's heading,
 //! the sounds sources play, and spectrogram observations at continuous positions. Everything
-//! here is ECS-free.
+//! but [`AudioPlugin`], which observes for every slot of a simulation, is ECS-free.
 //!
 //! # Responses
 //!
@@ -54,9 +54,17 @@
 //! used first, until the cache fits its bound; a batch's own entries are kept until it is done
 //! (so one batch may briefly exceed the bound by its own working set, four corners per listener).
 //! What is cached never changes results: an evicted entry is recomputed bit for bit.
+//!
+//! # In the simulation
+//!
+//! [`AudioPlugin`] makes every slot's observation in Observe into [`AudioObservations`], from the
+//! [`AudioWorld`] a scenario's [`AudioConfig`] builds: each episode's sound plays from its
+//! sounding object (audio-goal: the target; other tasks: [`AudioConfig::background`]), and each
+//! audio-goal episode's first observation is kept as its goal sound.
 
 mod acoustic_scene;
 mod acoustics_config;
+mod audio_config;
 mod audio_observer;
 mod band_filters;
 mod image_sources;
@@ -65,6 +73,7 @@ mod listening_config;
 mod listening_grid;
 mod listening_scratch;
 mod observation_cache;
+mod plugin;
 mod ray_tracer;
 mod response_interpolation;
 mod room_response;
@@ -81,6 +90,7 @@ mod tests;
 
 pub use acoustic_scene::{AcousticScene, AcousticsError};
 pub use acoustics_config::{AIR_ATTENUATION_DB_PER_METRE, AcousticsConfig, MAX_IMAGE_SOURCE_ORDER};
+pub use audio_config::{AudioConfig, BackgroundSound, OBJECT_BACKGROUND, SILENT_BACKGROUND};
 pub use audio_observer::{AudioObserver, ListenerState, ObservationError, emitter_position};
 pub use band_filters::{BAND_COUNT, BandValues, octave_band_gains};
 pub use impulse_rendering::{
@@ -89,6 +99,7 @@ pub use impulse_rendering::{
 pub use listening_config::{InterpolationMode, ListeningConfig};
 pub use listening_grid::{CellBlend, GridPoint, ListeningGrid};
 pub use listening_scratch::ListeningScratch;
+pub use plugin::{AudioObservations, AudioPlugin, AudioSetupError, AudioSystems, AudioWorld};
 pub use response_interpolation::{TimeAlignment, blend_aligned, blend_binaural, interpolate_cell};
 pub use room_response::{
     Arrival, EnergyEnvelope, RoomResponse, room_impulse_response, room_impulse_responses,

@@ -74,7 +74,7 @@ pub use camera::PanoramaCamera;
 pub use observation_renderer::ObservationRenderer;
 pub use panorama_buffers::{PanoramaBuffers, ViewImage};
 pub use panorama_renderer::{RenderStats, render_panoramas, render_view};
-pub use panorama_strip::panorama_strip;
+pub use panorama_strip::{colour_map, panorama_strip};
 pub use plugin::{
     RenderPlugin, RenderSystems, RenderWorld, VisualObservations, render_observations,
 };

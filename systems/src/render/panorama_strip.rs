@@ -36,7 +36,7 @@ pub fn panorama_strip(buffers: &PanoramaBuffers, agent: usize, depth_max: f32) -
         let depth = buffers.depth_view(agent, sub_view);
         for row in 0..depth_resolution {
             for column in 0..depth_resolution {
-                let colour = depth_colour(depth[row * depth_resolution + column] / depth_max);
+                let colour = colour_map(depth[row * depth_resolution + column] / depth_max);
                 image.put_pixel(
                     (left + column) as u32,
                     (rgb_resolution + row) as u32,
@@ -48,8 +48,9 @@ pub fn panorama_strip(buffers: &PanoramaBuffers, agent: usize, depth_max: f32) -
     image
 }
 
-/// The colour map at `fraction` of the depth range (clamped to [0, 1]).
-fn depth_colour(fraction: f32) -> Rgb<u8> {
+/// The colour map of depth pictures (and of other scalar pictures): dark purple at 0 through
+/// blue and green to yellow at 1; `fraction` is clamped to [0, 1].
+pub fn colour_map(fraction: f32) -> Rgb<u8> {
     let scaled = fraction.clamp(0.0, 1.0) * (DEPTH_COLOURS.len() - 1) as f32;
     let lower = (scaled as usize).min(DEPTH_COLOURS.len() - 2);
     let blend = scaled - lower as f32;

@@ -1,0 +1,254 @@
+use std::time::Instant;
+
+use bevy_ecs::prelude::*;
+use vxn_components::{AgentPose, EpisodeSlot, Task};
+
+use super::{
+    AcousticScene, AcousticsError, AudioConfig, AudioObserver, BackgroundSound, ListenerState,
+    SoundBank, emitter_position,
+};
+use crate::episodes::{ActiveEpisode, SlotOrder};
+use crate::scene::SceneLibrary;
+use crate::{Plugin, SimulationApp, StepClock, StepSet};
+
+/// The acoustic view of every scene (indexed like the scene library), the sounds, and the
+/// observer with its cache, built once per scenario.
+#[derive(Resource)]
+pub struct AudioWorld {
+    scenes: Vec<AcousticScene>,
+    sounds: SoundBank,
+    background: BackgroundSound,
+    observer: AudioObserver,
+}
+
+/// Why the audio of a scenario cannot be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum AudioSetupError {
+    #[error("audio.{key}: {message}")]
+    Config { key: String, message: String },
+    #[error("audio.sounds: {0}")]
+    Sounds(#[from] super::SoundError),
+    #[error("scene {scene}: {source}")]
+    Scene {
+        scene: String,
+        source: AcousticsError,
+    },
+}
+
+impl AudioWorld {
+    /// The acoustic scenes of `scenes` (built in parallel), the sound bank with `config`'s WAV
+    /// files, and an observer with an empty cache.
+    pub fn new(config: &AudioConfig, scenes: &SceneLibrary) -> Result<Self, AudioSetupError> {
+        use rayon::prelude::*;
+        let to_setup_error = |(key, message)| AudioSetupError::Config { key, message };
+        config.validate().map_err(to_setup_error)?;
+        let sounds = config.sound_bank()?;
+        let background = config.background_in(&sounds).map_err(to_setup_error)?;
+        let observer = AudioObserver::new(config.acoustics.clone(), config.listening.clone())
+            .map_err(to_setup_error)?;
+        let scenes = scenes
+            .scenes
+            .par_iter()
+            .map(|scene| {
+                AcousticScene::from_scene(scene).map_err(|source| AudioSetupError::Scene {
+                    scene: scene.name.clone(),
+                    source,
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Self {
+            scenes,
+            sounds,
+            background,
+            observer,
+        })
+    }
+
+    /// The acoustic scenes, indexed like the scene library.
+    pub fn scenes(&self) -> &[AcousticScene] {
+        &self.scenes
+    }
+
+    pub fn sounds(&self) -> &SoundBank {
+        &self.sounds
+    }
+
+    pub fn observer(&self) -> &AudioObserver {
+        &self.observer
+    }
+
+    pub fn observer_mut(&mut self) -> &mut AudioObserver {
+        &mut self.observer
+    }
+
+    /// What each of `listener`'s twelve sub-views hears (one window, left and right), by the
+    /// paper's response-domain interpolation; see [`AudioObserver::heard_signals`].
+    pub fn heard_signals(
+        &mut self,
+        listener: &ListenerState,
+    ) -> Result<Vec<super::BinauralResponse>, super::ObservationError> {
+        self.observer
+            .heard_signals(&self.scenes, &self.sounds, listener)
+    }
+
+    /// What `task`'s episode hears from its sounding object, whose own sound is `object_sound`:
+    /// the sound id, or `None` when it is silent.
+    pub fn sound_for(&self, task: Task, object_sound: u16) -> Option<u16> {
+        match (task, self.background) {
+            (Task::AudioGoal, _) | (_, BackgroundSound::Object) => Some(object_sound),
+            (_, BackgroundSound::Silent) => None,
+            (_, BackgroundSound::Sound(sound)) => Some(sound),
+        }
+    }
+}
+
+/// The binaural observations of every slot, indexed by slot number: this step's and each
+/// audio-goal episode's goal sound.
+#[derive(Resource, Default)]
+pub struct AudioObservations {
+    /// `[slots, 12, F, T, 2]` f32 spectrograms (`log1p` of pooled `|STFT|`); sub-view `k` faces
+    /// `k · 30°` left of the heading, the last axis is (left, right) ear. Idle slots keep their
+    /// last observation; silent episodes read zeros.
+    pub spectrograms: Vec<f32>,
+    /// `[slots, 12, F, T, 2]`: each audio-goal episode's target as heard where it starts (its
+    /// first observation); slots whose episode has another task hold zeros.
+    pub goal_sounds: Vec<f32>,
+    /// Floats in one slot's observation, `12 · F · T · 2`.
+    pub observation_len: usize,
+    /// Listener observations made since the start.
+    pub listener_steps: u64,
+    /// Wall time spent making observations since the start, seconds.
+    pub seconds: f64,
+    listeners: Vec<(usize, ListenerState)>,
+    states: Vec<ListenerState>,
+    scratch: Vec<f32>,
+}
+
+impl AudioObservations {
+    /// The observation of `slot`, `[12, F, T, 2]`.
+    pub fn observation(&self, slot: usize) -> &[f32] {
+        &self.spectrograms[slot * self.observation_len..(slot + 1) * self.observation_len]
+    }
+
+    /// What `slot` heard at the last step, unless it was idle or silent.
+    pub fn listener(&self, slot: usize) -> Option<&ListenerState> {
+        self.listeners
+            .iter()
+            .find_map(|(listening, state)| (*listening == slot).then_some(state))
+    }
+
+    /// The goal sound of `slot`, `[12, F, T, 2]` (zeros unless it runs an audio-goal episode).
+    pub fn goal_sound(&self, slot: usize) -> &[f32] {
+        &self.goal_sounds[slot * self.observation_len..(slot + 1) * self.observation_len]
+    }
+}
+
+/// The systems of the acoustics domain.
+#[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum AudioSystems {
+    /// Makes every slot's binaural observation and new audio-goal episodes' goal sounds.
+    Observations,
+}
+
+/// Binaural spectrogram observations of every slot, made in one batch per step (Observe).
+/// Needs the [`AudioWorld`] resource.
+pub struct AudioPlugin;
+
+impl Plugin for AudioPlugin {
+    fn build(&self, app: &mut SimulationApp) {
+        app.world.init_resource::<AudioObservations>();
+        app.add_systems(
+            StepSet::Observe,
+            hear_observations.in_set(AudioSystems::Observations),
+        );
+    }
+}
+
+/// Reads every slot's pose and episode and the scene library; writes [`AudioObservations`] and
+/// the observer's cache. Runs in Observe, after Reset, so that each slot hears its current
+/// episode where it stands; it shares no data with rendering, so the two may run side by side.
+/// Every episode's sound plays from its sounding object ([`emitter_position`]), the window of its
+/// sound advancing with the episode's step.
+pub fn hear_observations(
+    mut audio: ResMut<AudioWorld>,
+    scenes: Res<SceneLibrary>,
+    clock: Res<StepClock>,
+    mut observations: ResMut<AudioObservations>,
+    slots: Query<(&ActiveEpisode, &AgentPose)>,
+    mut slot_order: Local<SlotOrder>,
+    entities: Query<(Entity, &EpisodeSlot)>,
+) {
+    let started = Instant::now();
+    let audio = &mut *audio;
+    let observations = &mut *observations;
+    let order = slot_order.of(entities.iter());
+    let length = audio.observer.observation_len();
+    observations.observation_len = length;
+    observations.spectrograms.resize(order.len() * length, 0.0);
+    observations.goal_sounds.resize(order.len() * length, 0.0);
+    observations.listeners.clear();
+    let mut new_goals = Vec::new();
+    for (slot, &entity) in order.iter().enumerate() {
+        let Ok((active, pose)) = slots.get(entity) else {
+            continue;
+        };
+        let Some(prepared) = &active.current else {
+            continue;
+        };
+        let episode = &prepared.episode;
+        let starting = active.started_at_step == clock.step;
+        if starting && episode.task != Task::AudioGoal {
+            observations.goal_sounds[slot * length..(slot + 1) * length].fill(0.0);
+        }
+        let Some(sound) = audio.sound_for(episode.task, episode.sound.sound) else {
+            observations.spectrograms[slot * length..(slot + 1) * length].fill(0.0);
+            continue;
+        };
+        let object =
+            &scenes.scenes[episode.scene as usize].objects[episode.sound.instance as usize];
+        observations.listeners.push((
+            slot,
+            ListenerState {
+                scene: episode.scene as usize,
+                source: emitter_position(object),
+                sound,
+                position: pose.position,
+                yaw: pose.yaw,
+                step: clock.step - active.started_at_step,
+            },
+        ));
+        if starting && episode.task == Task::AudioGoal {
+            new_goals.push(slot);
+        }
+    }
+    observations.states.clear();
+    observations
+        .states
+        .extend(observations.listeners.iter().map(|(_, state)| *state));
+    let every_slot_listens = observations.listeners.len() == order.len();
+    let out = if every_slot_listens {
+        &mut observations.spectrograms
+    } else {
+        observations
+            .scratch
+            .resize(observations.listeners.len() * length, 0.0);
+        &mut observations.scratch
+    };
+    audio
+        .observer
+        .observe(&audio.scenes, &audio.sounds, &observations.states, out)
+        .expect("the audio world was built for these scenes and sounds");
+    if !every_slot_listens {
+        for (row, (slot, _)) in observations.listeners.iter().enumerate() {
+            observations.spectrograms[slot * length..(slot + 1) * length]
+                .copy_from_slice(&observations.scratch[row * length..(row + 1) * length]);
+        }
+    }
+    for slot in new_goals {
+        let (heard, goals) = (&observations.spectrograms, &mut observations.goal_sounds);
+        goals[slot * length..(slot + 1) * length]
+            .copy_from_slice(&heard[slot * length..(slot + 1) * length]);
+    }
+    observations.listener_steps += observations.listeners.len() as u64;
+    observations.seconds += started.elapsed().as_secs_f64();
+}
