@@ -1,7 +1,6 @@
 use std::path::Path;
 
 use anyhow::Context;
-use image::RgbImage;
 use vxn_agents::PolicyKind;
 use vxn_components::{Split, TargetDescription, Task};
 use vxn_systems::episodes::{ActiveEpisode, EpisodeQueue, EpisodeSource};
@@ -60,14 +59,9 @@ pub fn render(path: &Path, output: &Path, per_task: u32) -> anyhow::Result<()> {
         let strip_path = output.join(format!("panorama_{name}.png"));
         save_png_atomically(&strip, &strip_path)
             .with_context(|| format!("writing {}", strip_path.display()))?;
-        if matches!(episode.target, TargetDescription::Image { .. }) && config.rgb {
-            let side = config.rgb_resolution;
-            let goal = RgbImage::from_raw(
-                side,
-                side,
-                observations.goal_image(slot.0 as usize).to_vec(),
-            )
-            .expect("a goal image holds side × side × 3 bytes");
+        if let (TargetDescription::Image { .. }, Some(goal)) =
+            (&episode.target, observations.goal_picture(slot.0 as usize))
+        {
             let goal_path = output.join(format!("goal_{name}.png"));
             save_png_atomically(&goal, &goal_path)
                 .with_context(|| format!("writing {}", goal_path.display()))?;

@@ -1,6 +1,7 @@
 use std::time::Instant;
 
 use bevy_ecs::prelude::*;
+use image::RgbImage;
 use rayon::prelude::*;
 use vxn_components::{AgentBody, AgentPose, EpisodeSlot, TargetDescription};
 
@@ -40,6 +41,17 @@ impl VisualObservations {
     pub fn goal_image(&self, slot: usize) -> &[u8] {
         let length = self.goal_images.len() / self.cameras.len().max(1);
         &self.goal_images[slot * length..(slot + 1) * length]
+    }
+
+    /// The goal image of `slot` as a picture, or `None` when RGB is off.
+    pub fn goal_picture(&self, slot: usize) -> Option<RgbImage> {
+        let side = self.panoramas.rgb_resolution() as u32;
+        if side == 0 {
+            return None;
+        }
+        let picture = RgbImage::from_raw(side, side, self.goal_image(slot).to_vec())
+            .expect("a goal image holds side × side × 3 bytes");
+        Some(picture)
     }
 }
 
