@@ -204,6 +204,93 @@ impl EpisodeEndMessage {
     }
 }
 
+/// A time as Foxglove writes it: whole seconds and the nanoseconds past them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Timestamp {
+    pub sec: u64,
+    /// Below 1 000 000 000.
+    pub nsec: u32,
+}
+
+impl Timestamp {
+    /// The time of step `step`: `step × STEP_DURATION_NANOSECONDS`.
+    pub fn of_step(step: u64) -> Self {
+        let nanoseconds = step_time(step);
+        Self {
+            sec: nanoseconds / 1_000_000_000,
+            nsec: (nanoseconds % 1_000_000_000) as u32,
+        }
+    }
+}
+
+/// The recording time of step `step`, nanoseconds.
+pub(super) fn step_time(step: u64) -> u64 {
+    step.saturating_mul(STEP_DURATION_NANOSECONDS)
+}
+
+/// An image in Foxglove's `foxglove.CompressedImage` message, JSON-encoded: the compressed bytes
+/// are a base64 string.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CompressedImageMessage {
+    pub timestamp: Timestamp,
+    /// Names the camera: `slot_<slot>` for a slot's panorama and goal images.
+    pub frame_id: String,
+    /// The compressed image, base64 (standard alphabet, padded).
+    pub data: String,
+    /// The compression: `png`.
+    pub format: String,
+}
+
+/// The channel of each image-goal episode's goal image.
+pub const GOAL_IMAGE_TOPIC: &str = "/episode/goal_image";
+
+/// The channel of slot `slot`'s panoramas.
+pub fn panorama_topic(slot: u32) -> String {
+    format!("/agent/{slot}/panorama")
+}
+
+/// The `frame_id` of slot `slot`'s images.
+pub fn slot_frame(slot: u32) -> String {
+    format!("slot_{slot}")
+}
+
+/// The name Foxglove recognises the image schema by.
+pub(super) const COMPRESSED_IMAGE_SCHEMA_NAME: &str = "foxglove.CompressedImage";
+
+/// Foxglove's JSON Schema of `foxglove.CompressedImage` (the same properties, types and
+/// constraints as the published `CompressedImage.json`).
+pub(super) fn compressed_image_schema() -> Value {
+    json!({
+        "title": COMPRESSED_IMAGE_SCHEMA_NAME,
+        "description": "A compressed image",
+        "type": "object",
+        "properties": {
+            "timestamp": {
+                "type": "object",
+                "title": "time",
+                "properties": {
+                    "sec": {"type": "integer", "minimum": 0},
+                    "nsec": {"type": "integer", "minimum": 0, "maximum": 999_999_999},
+                },
+                "description": "Timestamp of image",
+            },
+            "frame_id": {
+                "type": "string",
+                "description": "Frame of reference for the image",
+            },
+            "data": {
+                "type": "string",
+                "contentEncoding": "base64",
+                "description": "Compressed image data",
+            },
+            "format": {
+                "type": "string",
+                "description": "Image format, such as `png`",
+            },
+        },
+    })
+}
+
 /// The channels of a recording.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(super) enum Topic {

@@ -1,13 +1,15 @@
 use std::path::Path;
 
+use base64::prelude::*;
 use glam::Vec3;
+use image::RgbImage;
 use serde_json::Value;
 use vxn_components::{
     Action, AgentPose, Episode, EpisodeGoal, EpisodeOutcome, ObjectCategory, SoundSource, Split,
     StepReward, TargetDescription, Task,
 };
 
-use super::messages::Topic;
+use super::messages::{COMPRESSED_IMAGE_SCHEMA_NAME, Topic, compressed_image_schema};
 use super::*;
 
 fn episode(id: u64, task: Task) -> Episode {
@@ -266,4 +268,126 @@ fn messages_fit_their_schemas() {
         };
         assert_fits(&value.unwrap(), &topic.schema(), topic.name());
     }
+}
+
+/// A picture that differs with its step and slot in every pixel.
+fn picture(step: u64, slot: u32) -> RgbImage {
+    RgbImage::from_fn(24 + slot, 4 + step as u32, |x, y| {
+        image::Rgb([x as u8 * 10, y as u8 * 20, (step as u8) * 50 + slot as u8])
+    })
+}
+
+/// Records an episode start, then the panoramas of slots 0 and 2 for three steps and a goal image
+/// of slot 2 at step 1.
+fn record_images(path: &Path) {
+    let mut recorder = EpisodeRecorder::create(path).unwrap();
+    let start = EpisodeStartMessage::new(0, 0, &episode(1, Task::ImageGoal), "house");
+    recorder.record_start(&start).unwrap();
+    for step in 0..3 {
+        if step == 1 {
+            recorder.record_goal_image(1, 2, &picture(5, 2)).unwrap();
+        }
+        let panoramas = [(0, picture(step, 0)), (2, picture(step, 2))];
+        recorder.record_panoramas(step, &panoramas).unwrap();
+    }
+    recorder.finish().unwrap();
+}
+
+#[test]
+fn images_come_back_pixel_exact_as_foxglove_compressed_images() {
+    let directory = tempfile::tempdir().unwrap();
+    let path = directory.path().join("images.mcap");
+    record_images(&path);
+    let bytes = std::fs::read(&path).unwrap();
+    let messages: Vec<mcap::Message> = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .collect::<Result<_, _>>()
+        .unwrap();
+    let mut expected = vec![(0, "/episode/start", None)];
+    for step in 0..3 {
+        if step == 1 {
+            expected.push((1, "/episode/goal_image", Some(("slot_2", picture(5, 2)))));
+        }
+        expected.push((
+            step,
+            "/agent/0/panorama",
+            Some(("slot_0", picture(step, 0))),
+        ));
+        expected.push((
+            step,
+            "/agent/2/panorama",
+            Some(("slot_2", picture(step, 2))),
+        ));
+    }
+    assert_eq!(messages.len(), expected.len());
+    let mut panorama_sequences = [0, 0, 0];
+    for (message, (step, topic, image)) in messages.iter().zip(expected) {
+        let channel = &message.channel;
+        assert_eq!(channel.topic, topic);
+        assert_eq!(message.log_time, step * STEP_DURATION_NANOSECONDS);
+        let Some((frame, picture)) = image else {
+            continue;
+        };
+        let schema = channel.schema.as_ref().unwrap();
+        assert_eq!(schema.name, "foxglove.CompressedImage");
+        assert_eq!(schema.encoding, "jsonschema");
+        assert_eq!(channel.message_encoding, "json");
+        let schema_json: Value = serde_json::from_slice(&schema.data).unwrap();
+        assert_eq!(schema_json, compressed_image_schema());
+        assert_eq!(
+            schema_json["properties"]["data"]["contentEncoding"],
+            "base64"
+        );
+        let value: Value = serde_json::from_slice(&message.data).unwrap();
+        assert_fits(&value, &schema_json, topic);
+        let back: CompressedImageMessage = serde_json::from_value(value).unwrap();
+        assert_eq!(back.format, "png");
+        assert_eq!(back.frame_id, frame);
+        let nanoseconds = back.timestamp.sec * 1_000_000_000 + u64::from(back.timestamp.nsec);
+        assert_eq!(nanoseconds, message.log_time);
+        let png = BASE64_STANDARD.decode(&back.data).unwrap();
+        let decoded = image::load_from_memory_with_format(&png, image::ImageFormat::Png).unwrap();
+        assert_eq!(decoded.to_rgb8(), picture, "{topic} at step {step}");
+        if let Some(slot) = topic.strip_prefix("/agent/") {
+            let slot: usize = slot.trim_end_matches("/panorama").parse().unwrap();
+            assert_eq!(message.sequence, panorama_sequences[slot]);
+            panorama_sequences[slot] += 1;
+        }
+    }
+
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let statistics = summary.stats.unwrap();
+    assert_eq!(
+        (statistics.channel_count, statistics.schema_count),
+        (6, 4),
+        "three vxn channels, two panorama channels and the goal image channel share one schema"
+    );
+    let schemas: Vec<&str> = summary
+        .schemas
+        .values()
+        .map(|schema| schema.name.as_str())
+        .collect();
+    assert_eq!(
+        schemas
+            .iter()
+            .filter(|name| **name == COMPRESSED_IMAGE_SCHEMA_NAME)
+            .count(),
+        1
+    );
+
+    let again = directory.path().join("again.mcap");
+    record_images(&again);
+    assert_eq!(bytes, std::fs::read(again).unwrap());
+}
+
+#[test]
+fn a_step_time_splits_into_seconds_and_nanoseconds() {
+    assert_eq!(Timestamp::of_step(0), Timestamp { sec: 0, nsec: 0 });
+    assert_eq!(
+        Timestamp::of_step(123),
+        Timestamp {
+            sec: 12,
+            nsec: 300_000_000
+        }
+    );
 }
