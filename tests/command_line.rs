@@ -62,6 +62,12 @@ fn bad_scenarios_fail_with_the_place_named_and_leave_outputs_intact() {
             "line 3",
             "rules.max_steps",
         ),
+        (
+            "images.toml",
+            "name = \"x\"\n[run]\nrecord_images = 2\n",
+            "line 3",
+            "run.record_images",
+        ),
     ];
     for (file, text, place, key) in cases {
         let path = write_scenario(directory.path(), file, text);

@@ -1,16 +1,21 @@
-//! What `vxn-engine run` records while stepping: every step and episode in an MCAP file, and the
-//! trajectories of a few episodes per task and split for top-down maps.
+//! What `vxn-engine run` records while stepping: every step and episode in an MCAP file (with the
+//! images of a few slots when asked), and the trajectories of a few episodes per task and split
+//! for top-down maps.
 
 use std::collections::{HashMap, HashSet};
 use std::sync::{Arc, Mutex};
 
 use bevy_ecs::prelude::*;
 use glam::Vec3;
+use image::RgbImage;
+use rayon::prelude::*;
 use vxn_components::{
-    AgentPose, ChosenAction, Collisions, EpisodeOutcome, EpisodeSlot, Split, StepReward, Task,
+    AgentPose, ChosenAction, Collisions, EpisodeOutcome, EpisodeSlot, Split, StepReward,
+    TargetDescription, Task,
 };
 use vxn_systems::episodes::{ActiveEpisode, PreparedEpisode, SlotOrder};
 use vxn_systems::metrics::MetricsSystems;
+use vxn_systems::render::{RenderSystems, RenderWorld, VisualObservations, panorama_strip};
 use vxn_systems::{Plugin, SimulationApp, StepClock, StepSet};
 
 use crate::recording::{
@@ -28,6 +33,8 @@ pub struct MappedEpisode {
 pub struct RunRecording {
     recorder: Mutex<Option<EpisodeRecorder>>,
     record_steps: bool,
+    /// Slots `0..image_slots` have their panoramas and goal images recorded.
+    image_slots: u32,
     scene_names: Vec<String>,
     /// The first recording error; recording stops there and the run reports it at the end.
     error: Mutex<Option<RecordingError>>,
@@ -38,16 +45,19 @@ pub struct RunRecording {
 }
 
 impl RunRecording {
-    /// Records into `recorder` (every step if `record_steps`) and tracks the episodes in `wanted_maps`.
+    /// Records into `recorder` (every step if `record_steps`, and the images of slots
+    /// `0..image_slots`) and tracks the episodes in `wanted_maps`.
     pub fn new(
         recorder: EpisodeRecorder,
         record_steps: bool,
+        image_slots: u32,
         scene_names: Vec<String>,
         wanted_maps: HashSet<(Task, Split, u64)>,
     ) -> Self {
         Self {
             recorder: Mutex::new(Some(recorder)),
             record_steps,
+            image_slots,
             scene_names,
             error: Mutex::new(None),
             wanted_maps,
@@ -82,7 +92,8 @@ impl RunRecording {
     }
 }
 
-/// Adds the recording systems; the [`RunRecording`] resource must be inserted too.
+/// Adds the recording systems; the [`RunRecording`] resource must be inserted first, and when it
+/// records images, the render plugin added.
 pub struct RunRecordingPlugin;
 
 impl Plugin for RunRecordingPlugin {
@@ -92,6 +103,18 @@ impl Plugin for RunRecordingPlugin {
             record_steps_and_ends.after(MetricsSystems::Score),
         )
         .add_systems(StepSet::Observe, record_starts);
+        let recording = app
+            .world
+            .get_resource::<RunRecording>()
+            .expect("the RunRecording resource is inserted before its plugin");
+        if recording.image_slots > 0 {
+            app.add_systems(
+                StepSet::Observe,
+                record_images
+                    .after(RenderSystems::Panoramas)
+                    .after(record_starts),
+            );
+        }
     }
 }
 
@@ -189,4 +212,45 @@ pub fn record_starts(
             recording.tracks.insert(slot.0, track);
         }
     }
+}
+
+/// Reads the panoramas of the slots whose images are recorded, and the goal images of the
+/// image-goal episodes they began in this step; writes them as images. Runs in Observe after
+/// rendering, and after [`record_starts`] so that a goal image follows its episode's start.
+pub fn record_images(
+    recording: Res<RunRecording>,
+    render: Res<RenderWorld>,
+    observations: Res<VisualObservations>,
+    clock: Res<StepClock>,
+    slots: Query<(&EpisodeSlot, &ActiveEpisode)>,
+    mut order: Local<SlotOrder>,
+    entities: Query<(Entity, &EpisodeSlot)>,
+) {
+    let mut recorded_slots = Vec::new();
+    for &entity in order.of(entities.iter()) {
+        let Ok((slot, active)) = slots.get(entity) else {
+            continue;
+        };
+        let Some(prepared) = &active.current else {
+            continue;
+        };
+        if slot.0 >= recording.image_slots {
+            continue;
+        }
+        recorded_slots.push(slot.0);
+        let began_with_goal_image = active.started_at_step == clock.step
+            && matches!(prepared.episode.target, TargetDescription::Image { .. });
+        if began_with_goal_image && let Some(goal) = observations.goal_picture(slot.0 as usize) {
+            recording.write(|recorder| recorder.record_goal_image(clock.step, slot.0, &goal));
+        }
+    }
+    let depth_max = render.config.depth_max;
+    let panoramas: Vec<(u32, RgbImage)> = recorded_slots
+        .par_iter()
+        .map(|&slot| {
+            let strip = panorama_strip(&observations.panoramas, slot as usize, depth_max);
+            (slot, strip)
+        })
+        .collect();
+    recording.write(|recorder| recorder.record_panoramas(clock.step, &panoramas));
 }

@@ -77,6 +77,10 @@ pub struct RunConfig {
     pub record_steps: bool,
     /// Top-down maps written, per task and split.
     pub maps_per_task: u32,
+    /// Slots `0..record_images` whose images go into `episodes.mcap` as Foxglove compressed
+    /// images: their panorama picture every step, and the goal image of every image-goal episode
+    /// they start. 0 (the default) records none; more needs a `[render]` table.
+    pub record_images: u32,
 }
 
 impl Default for RunConfig {
@@ -92,6 +96,7 @@ impl Default for RunConfig {
             output: None,
             record_steps: true,
             maps_per_task: 1,
+            record_images: 0,
         }
     }
 }
@@ -207,6 +212,25 @@ impl Scenario {
             1,
             1 << 24,
         );
+        if self.run.record_images > 0 {
+            let images = self.run.record_images;
+            match &self.render {
+                None => checks.fail(
+                    "run.record_images".to_string(),
+                    format!(
+                        "expected 0 without a [render] table (images are recorded from the \
+                         rendered observations), found {images}"
+                    ),
+                ),
+                Some(render) if !render.rgb && !render.depth => checks.fail(
+                    "run.record_images".to_string(),
+                    format!(
+                        "expected 0 while [render] turns both rgb and depth off, found {images}"
+                    ),
+                ),
+                Some(_) => checks.count("run.record_images", images, 0, self.run.parallel_episodes),
+            }
+        }
         checks.count(
             "bench.parallel_episodes",
             self.bench.parallel_episodes,
@@ -488,6 +512,44 @@ mod tests {
         assert_eq!(error.key.as_deref(), Some("rules.success_distance"));
         assert_eq!(error.location, Some((3, 1)));
         assert!(error.to_string().contains("expected a number"), "{error}");
+    }
+
+    #[test]
+    fn recording_images_without_a_render_table_is_rejected_where_it_is_written() {
+        let error = parse("name = \"x\"\n[run]\nrecord_images = 2\n").unwrap_err();
+        assert_eq!(error.key.as_deref(), Some("run.record_images"), "{error}");
+        assert_eq!(error.location, Some((3, 1)), "{error}");
+        let text = error.to_string();
+        assert!(text.contains("scenarios/test.toml"), "{text}");
+        assert!(text.contains("without a [render] table"), "{text}");
+        assert!(text.contains("found 2"), "{text}");
+    }
+
+    #[test]
+    fn recorded_image_slots_are_bounded_by_the_parallel_episodes() {
+        let scenario = |images: u32, render: &str| {
+            parse(&format!(
+                "name = \"x\"\n[render]\n{render}\n[run]\nparallel_episodes = 4\n\
+                 record_images = {images}\n"
+            ))
+        };
+        assert_eq!(scenario(4, "").unwrap().run.record_images, 4);
+        assert_eq!(scenario(0, "").unwrap().run.record_images, 0);
+        let too_many = scenario(5, "").unwrap_err();
+        assert_eq!(too_many.key.as_deref(), Some("run.record_images"));
+        assert_eq!(too_many.location, Some((6, 1)));
+        assert!(
+            too_many
+                .to_string()
+                .contains("expected an integer from 0 to 4, found 5"),
+            "{too_many}"
+        );
+        let nothing_rendered = scenario(1, "rgb = false\ndepth = false").unwrap_err();
+        assert_eq!(nothing_rendered.key.as_deref(), Some("run.record_images"));
+        assert!(
+            nothing_rendered.to_string().contains("rgb and depth off"),
+            "{nothing_rendered}"
+        );
     }
 
     #[test]

@@ -100,6 +100,7 @@ pub fn evaluate(scenario: &Scenario, output: &Path) -> anyhow::Result<RunReport>
     engine.app.insert_resource(RunRecording::new(
         recorder,
         scenario.run.record_steps,
+        scenario.run.record_images,
         scene_names,
         wanted_maps,
     ));
