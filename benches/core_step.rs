@@ -4,7 +4,7 @@
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use vxn_engine::episode_sets::training_source;
 use vxn_engine::scenario::Scenario;
-use vxn_engine::simulation::{Engine, EngineSettings, WorldData, builtin_policy};
+use vxn_engine::simulation::{Engine, EngineSettings, WorldData};
 
 fn core_step(criterion: &mut Criterion) {
     let scenario = Scenario::load(std::path::Path::new(concat!(
@@ -16,7 +16,11 @@ fn core_step(criterion: &mut Criterion) {
     let source =
         training_source(&scenario, &world, &scenario.bench.tasks).expect("train scenes have goals");
     let slots = scenario.bench.parallel_episodes;
-    let policy = builtin_policy(scenario.bench.policy, slots as usize, scenario.seed);
+    let policy = scenario
+        .bench
+        .policy
+        .build(&scenario, slots as usize, &scenario.bench.tasks)
+        .expect("the scenario's policy is built in");
     let settings = EngineSettings {
         slots,
         seed: scenario.seed,

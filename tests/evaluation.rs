@@ -8,6 +8,7 @@ use vxn_components::{EpisodeGoal, Split, Task};
 use vxn_engine::commands::{RunReport, evaluate};
 use vxn_engine::dataset::{episode_file_path, read_episode_file, write_episode_file};
 use vxn_engine::episode_sets::{episode_file, sample_episode_set, scene_names};
+use vxn_engine::policy_choice::PolicyChoice;
 use vxn_engine::simulation::WorldData;
 
 fn success_rates(report: &RunReport) -> Vec<(Task, Split, f64)> {
@@ -47,7 +48,7 @@ fn the_oracle_succeeds_and_a_random_policy_fails_on_every_task_and_split() {
             >= 8
     );
 
-    scenario.run.policy = PolicyKind::Random;
+    scenario.run.policy = PolicyChoice::Builtin(PolicyKind::Random);
     scenario.run.episodes_per_task = 60;
     let random = evaluate(&scenario, output.path()).unwrap();
     for (task, split, success_rate) in success_rates(&random) {

@@ -6,8 +6,6 @@
 mod support;
 
 use vxn_components::{AgentBody, AgentPose, EpisodeSlot, TargetDescription, Task};
-use vxn_engine::episode_sets::training_source;
-use vxn_engine::simulation::{Engine, EngineSettings, WorldData, builtin_policy};
 use vxn_systems::acoustics::{
     AudioConfig, AudioObservations, AudioObserver, AudioWorld, ListenerState, emitter_position,
 };
@@ -25,18 +23,8 @@ fn panoramas_and_goal_images_are_taken_from_the_slots_poses() {
         depth_resolution: 8,
         ..RenderConfig::default()
     });
-    let world = WorldData::build(&scenario);
-    let source = training_source(&scenario, &world, &[Task::ImageGoal, Task::Vln]).unwrap();
-    let slots = 4;
-    let policy = builtin_policy(vxn_agents::PolicyKind::Random, slots, scenario.seed);
-    let settings = EngineSettings {
-        slots: slots as u32,
-        seed: scenario.seed,
-        locomotion: scenario.bench.locomotion,
-        source,
-        policy,
-    };
-    let mut engine = Engine::new(&scenario, world, settings).unwrap();
+    let mut engine =
+        support::random_engine_on_training_episodes(&scenario, &[Task::ImageGoal, Task::Vln], 4);
     let camera_height = AgentBody::default().camera_height;
     let mut checked_goal_images = 0;
     for step in 0..6u64 {
@@ -102,18 +90,12 @@ fn quick_audio(background: &str) -> AudioConfig {
 fn slots_hear_their_episodes_sounding_objects_where_they_stand() {
     let mut scenario = support::small_scenario(4);
     scenario.audio = Some(quick_audio("silent"));
-    let world = WorldData::build(&scenario);
-    let source = training_source(&scenario, &world, &[Task::AudioGoal, Task::ObjectGoal]).unwrap();
     let slots = 6;
-    let policy = builtin_policy(vxn_agents::PolicyKind::Random, slots, scenario.seed);
-    let settings = EngineSettings {
-        slots: slots as u32,
-        seed: scenario.seed,
-        locomotion: scenario.bench.locomotion,
-        source,
-        policy,
-    };
-    let mut engine = Engine::new(&scenario, world, settings).unwrap();
+    let mut engine = support::random_engine_on_training_episodes(
+        &scenario,
+        &[Task::AudioGoal, Task::ObjectGoal],
+        slots,
+    );
     let (mut checked_goal_sounds, mut checked_silences) = (0, 0);
     for step in 0..5u64 {
         engine.step();

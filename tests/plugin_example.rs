@@ -7,24 +7,12 @@ mod example;
 mod support;
 
 use vxn_components::{Collisions, StepReward};
-use vxn_engine::episode_sets::training_source;
-use vxn_engine::simulation::{Engine, EngineSettings, WorldData, builtin_policy};
 
 #[test]
 fn the_penalty_is_paid_on_exactly_the_blocked_moves() {
     let scenario = support::small_scenario(8);
-    let world = WorldData::build(&scenario);
-    let source = training_source(&scenario, &world, &scenario.bench.tasks).unwrap();
-    let slots = 64;
-    let policy = builtin_policy(vxn_agents::PolicyKind::Random, slots, scenario.seed);
-    let settings = EngineSettings {
-        slots: slots as u32,
-        seed: scenario.seed,
-        locomotion: scenario.bench.locomotion,
-        source,
-        policy,
-    };
-    let mut engine = Engine::new(&scenario, world, settings).unwrap();
+    let mut engine =
+        support::random_engine_on_training_episodes(&scenario, &scenario.bench.tasks, 64);
     let penalty = 0.5;
     engine.add_plugin(example::CollisionPenaltyPlugin { penalty });
     let mut rewards = engine.app.world.query::<(&StepReward, &Collisions)>();

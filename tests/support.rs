@@ -2,7 +2,10 @@
 
 use std::path::Path;
 
+use vxn_components::Task;
+use vxn_engine::episode_sets::training_source;
 use vxn_engine::scenario::Scenario;
+use vxn_engine::simulation::{Engine, EngineSettings, WorldData, builtin_policy};
 
 /// A scenario with a handful of houses and a few dozen episodes per task and split.
 pub fn small_scenario(episodes_per_task: u32) -> Scenario {
@@ -22,4 +25,25 @@ maps_per_task = 1
 "#
     );
     Scenario::parse(&text, Path::new("test-small.toml")).expect("the test scenario is valid")
+}
+
+/// An engine of `slots` slots on `scenario`'s training stream of `tasks`, random policy.
+// Every test binary includes this module; not all of them build engines.
+#[allow(dead_code)]
+pub fn random_engine_on_training_episodes(
+    scenario: &Scenario,
+    tasks: &[Task],
+    slots: usize,
+) -> Engine {
+    let world = WorldData::build(scenario);
+    let source = training_source(scenario, &world, tasks).unwrap();
+    let policy = builtin_policy(vxn_agents::PolicyKind::Random, slots, scenario.seed);
+    let settings = EngineSettings {
+        slots: slots as u32,
+        seed: scenario.seed,
+        locomotion: scenario.bench.locomotion,
+        source,
+        policy,
+    };
+    Engine::new(scenario, world, settings).unwrap()
 }

@@ -257,6 +257,10 @@ impl Policy for NeuralPolicy {
         true
     }
 
+    fn module_timings(&self) -> Option<ModuleTimings> {
+        Some(self.timings())
+    }
+
     fn act(&mut self, _batch: &PolicyBatch, _actions: &mut [Action]) {
         panic!(
             "the {} policy reads observations: call act_observing",

@@ -46,6 +46,11 @@ pub trait Policy: Send + Sync {
         false
     }
 
+    /// Time spent per model module so far, for policies that are VIENNA networks.
+    fn module_timings(&self) -> Option<crate::vienna::ModuleTimings> {
+        None
+    }
+
     /// Writes one action per slot into `actions` (same length as the batch).
     fn act(&mut self, batch: &PolicyBatch, actions: &mut [Action]);
 

@@ -2,8 +2,8 @@
 
 use std::path::PathBuf;
 
+use crate::policy_choice::PolicyChoice;
 use clap::{Parser, Subcommand};
-use vxn_agents::PolicyKind;
 
 use crate::commands;
 
@@ -28,9 +28,11 @@ enum Action {
         /// Seed for every random stream (default: the scenario's `seed`).
         #[arg(long)]
         seed: Option<u64>,
-        /// The policy acting (default: the scenario's `run.policy`).
-        #[arg(long, value_enum)]
-        policy: Option<PolicyArgument>,
+        /// The policy acting (default: the scenario's `run.policy`): `random`, `oracle`,
+        /// `checkpoint:PATH` (comma-separated paths: one single-task model per task), or an
+        /// untrained `vienna:PRESET` / `seq2seq:PRESET`.
+        #[arg(long)]
+        policy: Option<PolicyChoice>,
     },
     /// Measure throughput on streamed training episodes.
     Bench {
@@ -102,22 +104,6 @@ enum DatasetAction {
     },
 }
 
-/// Policies the command line can name.
-#[derive(clap::ValueEnum, Clone, Copy, Debug)]
-enum PolicyArgument {
-    Random,
-    Oracle,
-}
-
-impl From<PolicyArgument> for PolicyKind {
-    fn from(argument: PolicyArgument) -> Self {
-        match argument {
-            PolicyArgument::Random => PolicyKind::Random,
-            PolicyArgument::Oracle => PolicyKind::Oracle,
-        }
-    }
-}
-
 impl Command {
     /// Runs the command.
     pub fn execute(self) -> anyhow::Result<()> {
@@ -132,7 +118,7 @@ impl Command {
                 commands::RunOverrides {
                     output,
                     seed,
-                    policy: policy.map(Into::into),
+                    policy,
                 },
             ),
             Action::Bench { scenario, json } => commands::bench(&scenario, json),

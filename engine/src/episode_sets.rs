@@ -6,7 +6,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 use anyhow::{Context, bail};
-use rand::RngExt;
+use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use rayon::prelude::*;
 use vxn_components::{Episode, EpisodeGoal, SceneId, SceneSplit, Split, Task};
@@ -132,6 +132,40 @@ pub fn training_source(
         tasks: tasks.to_vec(),
         step_length: scenario.agent.step_length,
     })))
+}
+
+/// A stream in which every slot runs the same episode over and over (new ids, same content):
+/// `inner` sampled with one fixed random stream per slot. Benchmarks use it to measure caches
+/// that are warm for the episodes being run, as in a training run over a fixed episode set.
+struct RepeatingStream {
+    inner: Box<dyn EpisodeSampler>,
+    seed: u64,
+}
+
+impl EpisodeSampler for RepeatingStream {
+    fn sample(
+        &self,
+        scenes: &SceneLibrary,
+        navigation: &NavigationLibrary,
+        slot: u32,
+        episode_number: u64,
+        _random: &mut Pcg64Mcg,
+    ) -> PreparedEpisode {
+        let mut random = Pcg64Mcg::seed_from_u64(stream_seed(self.seed, "repeat", u64::from(slot)));
+        self.inner
+            .sample(scenes, navigation, slot, episode_number, &mut random)
+    }
+}
+
+/// `source` with every slot repeating its first episode, when it is a stream; a fixed queue is
+/// returned as it is.
+pub fn repeating_each_slot(source: EpisodeSource, seed: u64) -> EpisodeSource {
+    match source {
+        EpisodeSource::Stream(inner) => {
+            EpisodeSource::Stream(Box::new(RepeatingStream { inner, seed }))
+        }
+        queue => queue,
+    }
 }
 
 /// `count` fixed episodes of `task` in `split`, spread evenly over the split's scenes and drawn

@@ -6,6 +6,7 @@ pub mod dataset;
 pub mod episode_sets;
 pub mod maps;
 pub mod output;
+pub mod policy_choice;
 pub mod policy_inference;
 pub mod recording;
 pub mod run_recording;

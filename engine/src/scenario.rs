@@ -11,6 +11,8 @@ use vxn_agents::PolicyKind;
 use vxn_components::{AgentBody, RewardWeights, Split, Task, TaskRules};
 use vxn_systems::acoustics::AudioConfig;
 use vxn_systems::locomotion::LocomotionMode;
+
+use crate::policy_choice::PolicyChoice;
 use vxn_systems::navigation::NavigationConfig;
 use vxn_systems::render::RenderConfig;
 use vxn_systems::scene::{MAX_EXTRA_ROOMS, WorldConfig};
@@ -69,8 +71,8 @@ pub struct RunConfig {
     pub splits: Vec<Split>,
     /// Episodes per task and split.
     pub episodes_per_task: u32,
-    /// The policy acting, unless `--policy` overrides it.
-    pub policy: PolicyKind,
+    /// The policy acting, unless `--policy` overrides it (see [`PolicyChoice`]).
+    pub policy: PolicyChoice,
     /// How moves are resolved against the scene.
     pub locomotion: LocomotionMode,
     /// A directory written by `vxn-engine dataset generate`; evaluated from when its files exist.
@@ -94,7 +96,7 @@ impl Default for RunConfig {
             tasks: Task::ALL.to_vec(),
             splits: vec![Split::ValSeen, Split::ValUnseen],
             episodes_per_task: 50,
-            policy: PolicyKind::Oracle,
+            policy: PolicyChoice::Builtin(PolicyKind::Oracle),
             locomotion: LocomotionMode::Grid,
             dataset: None,
             output: None,
@@ -114,9 +116,13 @@ pub struct BenchConfig {
     pub steps: u32,
     /// Steps run before measuring starts.
     pub warmup_steps: u32,
-    pub policy: PolicyKind,
+    pub policy: PolicyChoice,
     pub tasks: Vec<Task>,
     pub locomotion: LocomotionMode,
+    /// Every slot repeats its first training episode (with the policy's fresh draws), so that
+    /// caches filled in the warm-up steps serve the measured ones, as in a long training run over
+    /// a fixed episode set; otherwise every episode is new.
+    pub repeat_episodes: bool,
 }
 
 impl Default for BenchConfig {
@@ -125,9 +131,10 @@ impl Default for BenchConfig {
             parallel_episodes: 4096,
             steps: 500,
             warmup_steps: 50,
-            policy: PolicyKind::Random,
+            policy: PolicyChoice::Builtin(PolicyKind::Random),
             tasks: Task::ALL.to_vec(),
             locomotion: LocomotionMode::Grid,
+            repeat_episodes: false,
         }
     }
 }
@@ -484,6 +491,22 @@ mod tests {
             toml::to_string(&reference).unwrap(),
             toml::to_string(&defaults).unwrap()
         );
+    }
+
+    #[test]
+    fn the_reference_audio_table_documents_exactly_the_audio_defaults() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/reference.toml");
+        let text = std::fs::read_to_string(path).unwrap();
+        let start = text.find("# [audio]").unwrap();
+        let block = &text[start..start + text[start..].find("\n\n").unwrap()];
+        // The example sound file is not a default.
+        let uncommented: Vec<&str> = block
+            .lines()
+            .map(|line| line.strip_prefix("# ").unwrap_or(line))
+            .filter(|line| !line.starts_with("[audio.sounds]") && !line.starts_with("chair"))
+            .collect();
+        let scenario = parse(&format!("name = \"x\"\n{}\n", uncommented.join("\n"))).unwrap();
+        assert_eq!(scenario.audio, Some(AudioConfig::default()));
     }
 
     #[test]

@@ -6,7 +6,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 use vxn_agents::{OraclePolicy, Policy, PolicyKind, RandomPolicy};
 use vxn_systems::acoustics::{AudioPlugin, AudioSetupError, AudioWorld};
-use vxn_systems::episodes::{EpisodeSource, EpisodesPlugin, spawn_slots};
+use vxn_systems::episodes::{ActiveEpisode, EpisodeSource, EpisodesPlugin, spawn_slots};
 use vxn_systems::locomotion::{Locomotion, LocomotionMode, LocomotionPlugin, RapierLocomotion};
 use vxn_systems::metrics::{MetricsPlugin, MetricsSummary};
 use vxn_systems::navigation::{NavigationGrid, NavigationLibrary, NavigationPlugin};
@@ -148,13 +148,17 @@ impl Engine {
     }
 
     /// True once a fixed episode queue is used up and every slot is idle.
-    pub fn is_finished(&self) -> bool {
-        let world = &self.app.world;
+    pub fn is_finished(&mut self) -> bool {
+        let world = &mut self.app.world;
         let queue_empty = match world.resource::<EpisodeSource>() {
             EpisodeSource::Stream(_) => return false,
             EpisodeSource::Queue(queue) => queue.remaining() == 0,
         };
-        queue_empty && self.app.world.resource::<ActivePolicy>().all_idle()
+        queue_empty
+            && world
+                .query::<&ActiveEpisode>()
+                .iter(world)
+                .all(|active| active.current.is_none())
     }
 
     pub fn metrics(&self) -> &MetricsSummary {

@@ -5,21 +5,19 @@ use anyhow::Context;
 use glam::Vec3;
 use image::{Rgb, RgbImage};
 use serde::Serialize;
-use vxn_agents::PolicyKind;
-use vxn_components::{EpisodeSlot, SUB_VIEW_COUNT, Split, Task, forward_of};
+use vxn_components::{EpisodeSlot, SUB_VIEW_COUNT, Task, forward_of};
 use vxn_systems::acoustics::{
     AcousticsConfig, AudioConfig, AudioObservations, AudioWorld, BinauralResponse, ListenerState,
     render_binaural, room_impulse_response,
 };
-use vxn_systems::episodes::{ActiveEpisode, EpisodeQueue, EpisodeSource};
+use vxn_systems::episodes::ActiveEpisode;
 use vxn_systems::navigation::{NavigationGrid, NavigationLibrary};
 use vxn_systems::render::colour_map;
 
-use crate::episode_sets::{prepare_episodes, sample_episode_set};
+use super::first_step_of_validation_episodes;
 use crate::maps::save_png_atomically;
 use crate::output::write_atomically;
 use crate::scenario::Scenario;
-use crate::simulation::{Engine, EngineSettings, WorldData, builtin_policy};
 
 /// How many times the heard window is repeated in each listening WAV (the window is heard in
 /// its steady state, so its repetitions join without a seam).
@@ -67,30 +65,7 @@ pub fn audio(path: &Path, output: &Path, per_task: u32) -> anyhow::Result<()> {
         .audio
         .get_or_insert_with(AudioConfig::default)
         .clone();
-    let world = WorldData::build(&scenario);
-    let mut episodes = Vec::new();
-    for task in Task::ALL {
-        episodes.extend(sample_episode_set(
-            &scenario,
-            &world,
-            task,
-            Split::ValSeen,
-            per_task,
-        )?);
-    }
-    let prepared = prepare_episodes(episodes, scenario.agent.step_length);
-    let slots = prepared.len() as u32;
-    let settings = EngineSettings {
-        slots,
-        seed: scenario.seed,
-        locomotion: scenario.run.locomotion,
-        source: EpisodeSource::Queue(EpisodeQueue::new(prepared)),
-        policy: builtin_policy(PolicyKind::Random, slots as usize, scenario.seed),
-    };
-    let mut engine = Engine::new(&scenario, world, settings)?;
-    engine.app.initialize().map_err(anyhow::Error::msg)?;
-    // The first step starts every slot's episode and makes its first observation.
-    engine.step();
+    let mut engine = first_step_of_validation_episodes(&scenario, per_task)?;
     let world = &mut engine.app.world;
     let mut listeners = Vec::new();
     let mut slots = world.query::<(&EpisodeSlot, &ActiveEpisode)>();
@@ -133,7 +108,7 @@ pub fn audio(path: &Path, output: &Path, per_task: u32) -> anyhow::Result<()> {
             .sound(listener.sound)
             .map_or_else(String::new, |sound| sound.name.clone());
         let line_of_sight = has_line_of_sight(&audio, listener);
-        let cues = first_arrival_cues(&audio, &config.acoustics, listener);
+        let (first_level, first_lead) = first_arrival_cues(&audio, &config.acoustics, listener);
         let observations = engine.app.world.resource::<AudioObservations>();
         let spectrogram = format!("spectrogram_{name}.png");
         let picture = spectrogram_picture(observations.observation(*slot), rows, columns);
@@ -150,7 +125,8 @@ pub fn audio(path: &Path, output: &Path, per_task: u32) -> anyhow::Result<()> {
             source_distance_metres: listener.source.distance(listener.position),
             line_of_sight,
             left_over_right_db: level_difference_db(ahead),
-            ..cues
+            first_arrival_left_over_right_db: first_level,
+            first_arrival_left_lead_ms: first_lead,
         });
     }
     // The listening check: the first audio-goal target heard from beside it, once on the left
@@ -173,6 +149,7 @@ pub fn audio(path: &Path, output: &Path, per_task: u32) -> anyhow::Result<()> {
             beside.yaw += turn;
             let mut audio = engine.app.world.resource_mut::<AudioWorld>();
             let heard = audio.heard_signals(&beside)?;
+            let (first_level, first_lead) = first_arrival_cues(&audio, &config.acoustics, &beside);
             let wav = format!("listen_target_{side}.wav");
             write_stereo_wav(
                 &output.join(&wav),
@@ -194,7 +171,8 @@ pub fn audio(path: &Path, output: &Path, per_task: u32) -> anyhow::Result<()> {
                 source_distance_metres: beside.source.distance(beside.position),
                 line_of_sight: has_line_of_sight(&audio, &beside),
                 left_over_right_db: level_difference_db(&heard[0]),
-                ..first_arrival_cues(&audio, &config.acoustics, &beside)
+                first_arrival_left_over_right_db: first_level,
+                first_arrival_left_lead_ms: first_lead,
             });
         }
     }
@@ -314,13 +292,13 @@ fn beside_source(
     None
 }
 
-/// The interaural cues of the first arrival of `listener`'s binaural room response, in a
-/// summary whose other fields are empty.
+/// The interaural cues of the first arrival of `listener`'s binaural room response: how much
+/// louder (decibels) and how much earlier (milliseconds) the left ear hears it.
 fn first_arrival_cues(
     audio: &AudioWorld,
     acoustics: &AcousticsConfig,
     listener: &ListenerState,
-) -> ListeningSummary {
+) -> (f32, f32) {
     let ear = audio.observer().grid().ear(listener.position);
     let response = room_impulse_response(
         &audio.scenes()[listener.scene],
@@ -358,20 +336,10 @@ fn first_arrival_cues(
             .unwrap_or(0) as f32
     };
     let left_lead = peak_time(&binaural.right) - peak_time(&binaural.left);
-    ListeningSummary {
-        wav: String::new(),
-        spectrogram: None,
-        task: "",
-        episode: 0,
-        scene: String::new(),
-        sound: String::new(),
-        source_azimuth_degrees: 0.0,
-        source_distance_metres: 0.0,
-        line_of_sight: false,
-        left_over_right_db: 0.0,
-        first_arrival_left_over_right_db: level_difference_db(&BinauralResponse { left, right }),
-        first_arrival_left_lead_ms: left_lead / rate * 1000.0,
-    }
+    (
+        level_difference_db(&BinauralResponse { left, right }),
+        left_lead / rate * 1000.0,
+    )
 }
 
 /// The yaw that faces from `from` towards `to` (yaw 0 faces −z, positive turns left).

@@ -6,18 +6,24 @@ use anyhow::Context;
 use serde::Serialize;
 
 use super::peak_rss_bytes;
+use vxn_systems::acoustics::{
+    AudioObservations, AudioWorld, ListenerState, room_impulse_response, room_impulse_responses,
+};
 use vxn_systems::render::VisualObservations;
 
-use crate::episode_sets::training_source;
+use vxn_agents::vienna::ModuleTimings;
+
+use crate::episode_sets::{repeating_each_slot, training_source};
+use crate::policy_inference::ActivePolicy;
 use crate::scenario::Scenario;
-use crate::simulation::{Engine, EngineSettings, WorldData, builtin_policy};
+use crate::simulation::{Engine, EngineSettings, WorldData};
 
 /// What `vxn-engine bench` measures.
 #[derive(Debug, Serialize)]
 pub struct BenchReport {
     pub scenario: String,
     pub agents: u32,
-    pub policy: &'static str,
+    pub policy: String,
     pub threads: usize,
     pub steps: u32,
     pub agent_steps: u64,
@@ -37,8 +43,42 @@ pub struct BenchReport {
     /// Sub-views rendered per second of rendering, when the scenario renders.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub sub_views_per_s: Option<f64>,
+    /// Audio observations, when the scenario hears (`[audio]`).
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    pub audio: Option<AudioBenchReport>,
+    /// Learned-policy inference, when the policy is a network.
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    pub inference: Option<InferenceBenchReport>,
     /// Seconds per step spent in each step set, averaged over the measured steps.
     pub seconds_per_step_by_set: BTreeMap<&'static str, f64>,
+}
+
+/// What `vxn-engine bench` measures of a learned policy's batched inference.
+#[derive(Debug, Serialize)]
+pub struct InferenceBenchReport {
+    /// Agent-steps per second of the policy's own time (one batched forward per step, inputs
+    /// gathered from the observation buffers included).
+    pub policy_agent_steps_per_s: f64,
+    /// Seconds per step spent in each VIENNA module, averaged over the measured steps.
+    pub policy_seconds_per_step_by_module: BTreeMap<&'static str, f64>,
+}
+
+/// What `vxn-engine bench` measures of the acoustics.
+#[derive(Debug, Serialize)]
+pub struct AudioBenchReport {
+    /// Full hybrid responses (image sources, ray-traced tail) of one source–listener pair each,
+    /// computed one after another for pairs of the bench's episodes in a furnished house.
+    pub rirs_per_s: f64,
+    /// Responses per second when the listeners of a block of the listening grid share their
+    /// source's rays, as observations compute them.
+    pub batched_rirs_per_s: f64,
+    /// Twelve-direction binaural observations per second of observing time over the measured
+    /// steps (agent-steps).
+    pub audio_agent_steps_per_s: f64,
+    /// Seconds the first step's observations took, with every cache empty.
+    pub audio_cold_start_seconds: f64,
+    /// Bytes the response and spectrogram cache holds at the end.
+    pub audio_cache_bytes: usize,
 }
 
 /// Steps the scenario's `[bench]` configuration and prints throughput.
@@ -59,9 +99,14 @@ pub fn measure(scenario: &Scenario) -> anyhow::Result<BenchReport> {
     let world = WorldData::build(scenario);
     let world_build_seconds = world.build_seconds;
     let engine_started = Instant::now();
-    let source = training_source(scenario, &world, &config.tasks)?;
+    let mut source = training_source(scenario, &world, &config.tasks)?;
+    if config.repeat_episodes {
+        source = repeating_each_slot(source, scenario.seed);
+    }
     let slots = config.parallel_episodes;
-    let policy = builtin_policy(config.policy, slots as usize, scenario.seed);
+    let policy = config
+        .policy
+        .build(scenario, slots as usize, &config.tasks)?;
     let mut engine = Engine::new(
         scenario,
         world,
@@ -75,12 +120,16 @@ pub fn measure(scenario: &Scenario) -> anyhow::Result<BenchReport> {
     )?;
     engine.app.initialize().map_err(anyhow::Error::msg)?;
     let engine_build_seconds = engine_started.elapsed().as_secs_f64();
-    for _ in 0..config.warmup_steps.max(1) {
+    engine.step();
+    let audio_cold_start_seconds = audio_totals(&engine).map(|(_, seconds)| seconds);
+    for _ in 1..config.warmup_steps.max(1) {
         engine.step();
     }
     engine.clear_timings();
     let (steps_before, episodes_before) = (engine.agent_steps(), engine.metrics().episodes());
     let render_before = render_totals(&engine);
+    let audio_before = audio_totals(&engine);
+    let policy_before = policy_totals(&engine);
     let started = Instant::now();
     for _ in 0..config.steps {
         engine.step();
@@ -97,6 +146,50 @@ pub fn measure(scenario: &Scenario) -> anyhow::Result<BenchReport> {
                 (after.1 - before.1) as f64 / seconds,
             )
         });
+    let audio = match (
+        audio_cold_start_seconds,
+        audio_before,
+        audio_totals(&engine),
+    ) {
+        (Some(cold_start), Some(before), Some(after)) => {
+            let (rirs_per_s, batched_rirs_per_s) = measure_responses(&engine);
+            Some(AudioBenchReport {
+                rirs_per_s,
+                batched_rirs_per_s,
+                audio_agent_steps_per_s: (after.0 - before.0) as f64
+                    / (after.1 - before.1).max(1e-9),
+                audio_cold_start_seconds: cold_start,
+                audio_cache_bytes: engine
+                    .app
+                    .world
+                    .resource::<AudioWorld>()
+                    .observer()
+                    .cache_usage()
+                    .0,
+            })
+        }
+        _ => None,
+    };
+    let inference = policy_before.map(|(time_before, timings_before)| {
+        let (time_after, timings_after) =
+            policy_totals(&engine).expect("the policy is the same network");
+        let policy_seconds_per_step_by_module = timings_after
+            .parts()
+            .into_iter()
+            .zip(timings_before.parts())
+            .map(|((name, after), (_, before))| {
+                (
+                    name,
+                    (after - before).as_secs_f64() / f64::from(config.steps),
+                )
+            })
+            .collect();
+        InferenceBenchReport {
+            policy_agent_steps_per_s: agent_steps as f64
+                / (time_after - time_before).as_secs_f64().max(1e-9),
+            policy_seconds_per_step_by_module,
+        }
+    });
     let seconds_per_step_by_set = engine
         .set_timings()
         .into_iter()
@@ -105,7 +198,7 @@ pub fn measure(scenario: &Scenario) -> anyhow::Result<BenchReport> {
     Ok(BenchReport {
         scenario: scenario.name.clone(),
         agents: slots,
-        policy: config.policy.name(),
+        policy: config.policy.to_string(),
         threads: bevy_tasks::ComputeTaskPool::get().thread_num(),
         steps: config.steps,
         agent_steps,
@@ -118,6 +211,8 @@ pub fn measure(scenario: &Scenario) -> anyhow::Result<BenchReport> {
         peak_rss_bytes: peak_rss_bytes(),
         rays_per_s: rendering.map(|(rays, _)| rays),
         sub_views_per_s: rendering.map(|(_, views)| views),
+        audio,
+        inference,
         seconds_per_step_by_set,
     })
 }
@@ -130,6 +225,71 @@ fn render_totals(engine: &Engine) -> Option<(u64, u64, f64)> {
         observations.stats.views,
         observations.seconds,
     ))
+}
+
+/// The policy's time and per-module times so far, when it is a VIENNA network.
+fn policy_totals(engine: &Engine) -> Option<(std::time::Duration, ModuleTimings)> {
+    let policy = engine.app.world.resource::<ActivePolicy>();
+    let timings = policy.policy().module_timings()?;
+    Some((policy.policy_time, timings))
+}
+
+/// Listener observations made and seconds spent observing so far, when the engine hears.
+fn audio_totals(engine: &Engine) -> Option<(u64, f64)> {
+    let observations = engine.app.world.get_resource::<AudioObservations>()?;
+    Some((observations.listener_steps, observations.seconds))
+}
+
+/// Responses per second for the last step's first listeners: one pair at a time, and in blocks
+/// of the listening grid around them.
+fn measure_responses(engine: &Engine) -> (f64, f64) {
+    const PAIRS: usize = 16;
+    const BLOCK_SIDE: usize = 8;
+    let world = &engine.app.world;
+    let audio = world.resource::<AudioWorld>();
+    let observations = world.resource::<AudioObservations>();
+    let slots = observations.spectrograms.len() / observations.observation_len.max(1);
+    let listeners: Vec<ListenerState> = (0..slots)
+        .filter_map(|slot| observations.listener(slot).copied())
+        .take(PAIRS)
+        .collect();
+    let config = audio.observer().acoustics();
+    let grid = audio.observer().grid();
+    let started = Instant::now();
+    for listener in &listeners {
+        std::hint::black_box(room_impulse_response(
+            &audio.scenes()[listener.scene],
+            config,
+            listener.source,
+            grid.ear(listener.position),
+        ));
+    }
+    let rirs_per_s = listeners.len() as f64 / started.elapsed().as_secs_f64().max(1e-9);
+    let started = Instant::now();
+    let mut batched = 0;
+    for listener in &listeners {
+        let block: Vec<glam::Vec3> = (0..BLOCK_SIDE * BLOCK_SIDE)
+            .map(|point| {
+                let offset = glam::Vec3::new(
+                    (point % BLOCK_SIDE) as f32 - (BLOCK_SIDE / 2) as f32,
+                    0.0,
+                    (point / BLOCK_SIDE) as f32 - (BLOCK_SIDE / 2) as f32,
+                );
+                grid.ear(listener.position + offset * grid.spacing)
+            })
+            .collect();
+        batched += block.len();
+        std::hint::black_box(room_impulse_responses(
+            &audio.scenes()[listener.scene],
+            config,
+            listener.source,
+            &block,
+        ));
+    }
+    (
+        rirs_per_s,
+        batched as f64 / started.elapsed().as_secs_f64().max(1e-9),
+    )
 }
 
 fn print_table(report: &BenchReport) {
@@ -153,6 +313,27 @@ fn print_table(report: &BenchReport) {
             "rendering          {:.2} M rays/s, {views:.0} sub-views/s",
             rays / 1e6
         );
+    }
+    if let Some(audio) = &report.audio {
+        println!(
+            "audio              {:.0} agent-steps/s (cold start {:.2} s, cache {:.1} MiB)",
+            audio.audio_agent_steps_per_s,
+            audio.audio_cold_start_seconds,
+            audio.audio_cache_bytes as f64 / (1024.0 * 1024.0)
+        );
+        println!(
+            "responses          {:.1}/s one pair at a time, {:.1}/s batched per grid block",
+            audio.rirs_per_s, audio.batched_rirs_per_s
+        );
+    }
+    if let Some(inference) = &report.inference {
+        println!(
+            "policy inference   {:.0} agent-steps/s",
+            inference.policy_agent_steps_per_s
+        );
+        for (module, seconds) in &inference.policy_seconds_per_step_by_module {
+            println!("  {module:<26} {:.3} ms/step", seconds * 1e3);
+        }
     }
     for (set, seconds) in &report.seconds_per_step_by_set {
         println!("  {set:<16} {:.3} ms/step", seconds * 1e3);

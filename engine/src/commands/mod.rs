@@ -7,12 +7,49 @@ mod generate_dataset;
 mod render;
 mod run;
 
+use vxn_agents::PolicyKind;
+use vxn_components::{Split, Task};
+use vxn_systems::episodes::{EpisodeQueue, EpisodeSource};
+
+use crate::episode_sets::{prepare_episodes, sample_episode_set};
+use crate::scenario::Scenario;
+use crate::simulation::{Engine, EngineSettings, WorldData, builtin_policy};
+
 pub use agent_info::agent_info;
 pub use audio::audio;
 pub use bench::{BenchReport, bench, measure};
 pub use generate_dataset::generate_dataset;
 pub use render::render;
 pub use run::{RunOverrides, RunReport, evaluate, run};
+
+/// An engine that has stepped once over `per_task` val_seen episodes of every task, one slot
+/// each (random policy): every slot's episode has started and been observed.
+fn first_step_of_validation_episodes(scenario: &Scenario, per_task: u32) -> anyhow::Result<Engine> {
+    let world = WorldData::build(scenario);
+    let mut episodes = Vec::new();
+    for task in Task::ALL {
+        episodes.extend(sample_episode_set(
+            scenario,
+            &world,
+            task,
+            Split::ValSeen,
+            per_task,
+        )?);
+    }
+    let prepared = prepare_episodes(episodes, scenario.agent.step_length);
+    let slots = prepared.len() as u32;
+    let settings = EngineSettings {
+        slots,
+        seed: scenario.seed,
+        locomotion: scenario.run.locomotion,
+        source: EpisodeSource::Queue(EpisodeQueue::new(prepared)),
+        policy: builtin_policy(PolicyKind::Random, slots as usize, scenario.seed),
+    };
+    let mut engine = Engine::new(scenario, world, settings)?;
+    engine.app.initialize().map_err(anyhow::Error::msg)?;
+    engine.step();
+    Ok(engine)
+}
 
 /// Peak resident memory of this process so far, bytes (Linux `VmHWM`; 0 where unavailable).
 pub fn peak_rss_bytes() -> u64 {

@@ -1,15 +1,13 @@
 use std::path::Path;
 
 use anyhow::Context;
-use vxn_agents::PolicyKind;
-use vxn_components::{Split, TargetDescription, Task};
-use vxn_systems::episodes::{ActiveEpisode, EpisodeQueue, EpisodeSource};
+use vxn_components::TargetDescription;
+use vxn_systems::episodes::ActiveEpisode;
 use vxn_systems::render::{RenderConfig, VisualObservations, panorama_strip};
 
-use crate::episode_sets::{prepare_episodes, sample_episode_set};
+use super::first_step_of_validation_episodes;
 use crate::maps::save_png_atomically;
 use crate::scenario::Scenario;
-use crate::simulation::{Engine, EngineSettings, WorldData, builtin_policy};
 
 /// Writes, for `per_task` val_seen episodes of every task, the panorama at the episode's start as
 /// a PNG strip (12 RGB sub-views above 12 depth sub-views), and each image-goal episode's goal
@@ -20,30 +18,7 @@ pub fn render(path: &Path, output: &Path, per_task: u32) -> anyhow::Result<()> {
         .render
         .get_or_insert_with(RenderConfig::default)
         .clone();
-    let world = WorldData::build(&scenario);
-    let mut episodes = Vec::new();
-    for task in Task::ALL {
-        episodes.extend(sample_episode_set(
-            &scenario,
-            &world,
-            task,
-            Split::ValSeen,
-            per_task,
-        )?);
-    }
-    let prepared = prepare_episodes(episodes, scenario.agent.step_length);
-    let slots = prepared.len() as u32;
-    let settings = EngineSettings {
-        slots,
-        seed: scenario.seed,
-        locomotion: scenario.run.locomotion,
-        source: EpisodeSource::Queue(EpisodeQueue::new(prepared)),
-        policy: builtin_policy(PolicyKind::Random, slots as usize, scenario.seed),
-    };
-    let mut engine = Engine::new(&scenario, world, settings)?;
-    engine.app.initialize().map_err(anyhow::Error::msg)?;
-    // The first step starts every slot's episode and renders its first observation.
-    engine.step();
+    let mut engine = first_step_of_validation_episodes(&scenario, per_task)?;
     let mut slots = engine
         .app
         .world

@@ -6,24 +6,24 @@ use anyhow::Context;
 use glam::Vec2;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
-use vxn_agents::PolicyKind;
 use vxn_systems::episodes::{EpisodeQueue, EpisodeSource};
 use vxn_systems::metrics::TaskSplitResult;
 
 use crate::episode_sets::{evaluation_episodes, prepare_episodes};
 use crate::maps::{MapEpisode, draw_top_down_map, save_png_atomically};
 use crate::output::write_atomically;
+use crate::policy_choice::PolicyChoice;
 use crate::recording::EpisodeRecorder;
 use crate::run_recording::{RunRecording, RunRecordingPlugin};
 use crate::scenario::Scenario;
-use crate::simulation::{Engine, EngineSettings, WorldData, builtin_policy};
+use crate::simulation::{Engine, EngineSettings, WorldData};
 
 /// Command-line values that replace the scenario's.
 #[derive(Debug, Default)]
 pub struct RunOverrides {
     pub output: Option<PathBuf>,
     pub seed: Option<u64>,
-    pub policy: Option<PolicyKind>,
+    pub policy: Option<PolicyChoice>,
 }
 
 /// `report.json`: what was run and the metrics per task and split.
@@ -31,7 +31,7 @@ pub struct RunOverrides {
 pub struct RunReport {
     pub scenario: String,
     pub seed: u64,
-    pub policy: &'static str,
+    pub policy: String,
     pub results: Vec<TaskSplitResult>,
 }
 
@@ -94,7 +94,10 @@ pub fn evaluate(scenario: &Scenario, output: &Path) -> anyhow::Result<RunReport>
             seed: scenario.seed,
             locomotion: scenario.run.locomotion,
             source: EpisodeSource::Queue(EpisodeQueue::new(prepared)),
-            policy: builtin_policy(scenario.run.policy, slots as usize, scenario.seed),
+            policy: scenario
+                .run
+                .policy
+                .build(scenario, slots as usize, &scenario.run.tasks)?,
         },
     )?;
     engine.app.insert_resource(RunRecording::new(
@@ -131,7 +134,7 @@ pub fn evaluate(scenario: &Scenario, output: &Path) -> anyhow::Result<RunReport>
     let report = RunReport {
         scenario: scenario.name.clone(),
         seed: scenario.seed,
-        policy: scenario.run.policy.name(),
+        policy: scenario.run.policy.to_string(),
         results: engine.metrics().results(),
     };
     let report_path = output.join("report.json");

@@ -79,7 +79,7 @@ pub enum ObservationError {
 ///   lazily with the rest of its block of [`ListeningConfig::response_block_points`]² points,
 ///   all the missing points of one source in one batch (their rays are shared);
 /// - with [`InterpolationMode::Spectrogram`], the twelve-direction spectrograms
-///   (`12 × rows × columns × 2` f32: 162 KB at the defaults) of each (grid point's response,
+///   (`12 × rows × columns × 2` values at half precision: 81 KB at the defaults) of each (grid point's response,
 ///   sound, window of the sound, heading rounded within 30°): an episode's headings are its
 ///   start heading plus multiples of 30°, so one entry serves all of them.
 ///
@@ -126,6 +126,11 @@ impl AudioObserver {
     /// How observations are interpolated.
     pub fn interpolation(&self) -> InterpolationMode {
         self.listening.interpolation
+    }
+
+    /// How responses are computed.
+    pub fn acoustics(&self) -> &AcousticsConfig {
+        &self.acoustics
     }
 
     /// The grid responses are computed on.
@@ -455,7 +460,7 @@ impl AudioObserver {
             )
             .collect();
         for (key, spectrograms) in computed.into_iter().flatten() {
-            self.cache.insert_spectrogram(key, spectrograms);
+            self.cache.insert_spectrogram(key, &spectrograms);
         }
     }
 
@@ -482,7 +487,7 @@ impl AudioObserver {
                         let direction = (facing + sub_view) % SUB_VIEW_COUNT;
                         let cached = &cached[direction * spectrogram_len..][..spectrogram_len];
                         for (value, cached) in out.iter_mut().zip(cached) {
-                            *value += weight * cached;
+                            *value += weight * cached.to_f32();
                         }
                     }
                 }

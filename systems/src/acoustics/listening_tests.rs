@@ -240,10 +240,15 @@ fn observations_at_grid_points_are_the_exact_ones() {
         let observed = observe(&mut observer, &scenes, &at_grid_points);
         for (observed, listener) in observed.chunks_exact(length).zip(&at_grid_points) {
             let truth = exact(&observer, &scenes, listener);
-            // The spectrogram mode renders headings rounded to the degree: whole degrees come
-            // back with rounding errors only.
+            // The spectrogram mode renders headings rounded to the degree, so whole degrees come
+            // back with rounding errors only: those of its cache's half precision (at most
+            // 2⁻¹¹ relative) or, in the response mode, of single precision.
             let difference = relative_difference(observed, &truth);
-            assert!(difference < 1e-4, "{mode:?}: {difference}");
+            let tolerance = match mode {
+                InterpolationMode::Response => 1e-4,
+                InterpolationMode::Spectrogram => 5e-4,
+            };
+            assert!(difference < tolerance, "{mode:?}: {difference}");
         }
     }
 }
@@ -310,11 +315,12 @@ fn the_cache_keeps_its_bound_and_does_not_change_results() {
     };
     let mut bounded = AudioObserver::new(quick_acoustics(), bounded_config).unwrap();
     let mut unbounded = observer(InterpolationMode::Spectrogram);
-    // Two listeners walking across the room, a quarter of a metre per step.
+    // Three listeners walking across the room, a quarter of a metre per step.
     for step in 0..12 {
         let along = 1.6 + 0.25 * step as f32;
         let walkers = [
             listener(Vec3::new(along, 0.0, 1.1), 0.5),
+            listener(Vec3::new(along, 0.0, 2.2), 1.0),
             listener(Vec3::new(along, 0.0, 3.2), 2.0),
         ];
         let observed = observe(&mut bounded, &scenes, &walkers);

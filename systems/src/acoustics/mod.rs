@@ -46,7 +46,8 @@
 //!   computed lazily in blocks of 8 × 8 grid points per source (a missing point brings its
 //!   block; all missing points of a source are traced together);
 //! - in the fast mode, twelve-direction spectrograms per (grid point's response, sound, window
-//!   of the sound, heading rounded to 1° within 30°), 162 KB each at the defaults. An episode's
+//!   of the sound, heading rounded to 1° within 30°), stored at half precision: 81 KB each at
+//!   the defaults. An episode's
 //!   headings are its start heading plus multiples of 30°, so one entry serves every heading of
 //!   an episode (and of every episode whose start heading rounds alike).
 //!

@@ -5,6 +5,7 @@ use std::hash::Hash;
 use std::mem::size_of;
 
 use glam::Vec3;
+use half::f16;
 
 use super::{Arrival, BandValues, GridPoint, RoomResponse};
 
@@ -68,7 +69,9 @@ pub(crate) struct ObservationCache {
     used_bytes: usize,
     batch: u64,
     responses: HashMap<ResponseKey, Entry<RoomResponse>>,
-    spectrograms: HashMap<SpectrogramKey, Entry<Vec<f32>>>,
+    /// Stored at half precision (a relative rounding of at most 2⁻¹¹), halving the memory of
+    /// the entries that dominate the cache.
+    spectrograms: HashMap<SpectrogramKey, Entry<Vec<f16>>>,
 }
 
 impl ObservationCache {
@@ -111,7 +114,7 @@ impl ObservationCache {
         self.responses.get(key).map(|entry| &entry.value)
     }
 
-    pub fn spectrogram(&self, key: &SpectrogramKey) -> Option<&[f32]> {
+    pub fn spectrogram(&self, key: &SpectrogramKey) -> Option<&[f16]> {
         self.spectrograms
             .get(key)
             .map(|entry| entry.value.as_slice())
@@ -124,8 +127,13 @@ impl ObservationCache {
         self.used_bytes += insert(&mut self.responses, key, response, bytes, self.batch);
     }
 
-    pub fn insert_spectrogram(&mut self, key: SpectrogramKey, spectrograms: Vec<f32>) {
-        let bytes = spectrograms.capacity() * size_of::<f32>();
+    /// Caches `spectrograms`, rounded to half precision.
+    pub fn insert_spectrogram(&mut self, key: SpectrogramKey, spectrograms: &[f32]) {
+        let spectrograms: Vec<f16> = spectrograms
+            .iter()
+            .map(|&value| f16::from_f32(value))
+            .collect();
+        let bytes = spectrograms.capacity() * size_of::<f16>();
         self.used_bytes += insert(&mut self.spectrograms, key, spectrograms, bytes, self.batch);
     }
 
@@ -214,18 +222,18 @@ mod tests {
 
     #[test]
     fn the_least_recently_used_entries_go_first_and_the_current_batch_stays() {
-        let entry_bytes = 1000 * 4 + ENTRY_OVERHEAD_BYTES;
+        let entry_bytes = 1000 * size_of::<f16>() + ENTRY_OVERHEAD_BYTES;
         let mut cache = ObservationCache::new(3 * entry_bytes);
         for x in 0..3 {
             cache.start_batch();
-            cache.insert_spectrogram(key(x), vec![0.0; 1000]);
+            cache.insert_spectrogram(key(x), &[0.0; 1000]);
             cache.evict();
         }
         assert_eq!(cache.used_bytes(), 3 * entry_bytes);
         // Entry 0 is used again, so entry 1 is now the least recently used.
         cache.start_batch();
         assert!(cache.touch_spectrogram(&key(0)));
-        cache.insert_spectrogram(key(3), vec![0.0; 1000]);
+        cache.insert_spectrogram(key(3), &[0.0; 1000]);
         cache.evict();
         assert!(cache.spectrogram(&key(1)).is_none());
         assert!(cache.spectrogram(&key(0)).is_some() && cache.spectrogram(&key(2)).is_some());
@@ -233,7 +241,7 @@ mod tests {
         // A batch larger than the bound keeps its own entries.
         cache.start_batch();
         for x in 10..15 {
-            cache.insert_spectrogram(key(x), vec![0.0; 1000]);
+            cache.insert_spectrogram(key(x), &[0.0; 1000]);
         }
         cache.evict();
         assert_eq!(cache.entry_counts(), (0, 5));

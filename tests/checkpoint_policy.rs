@@ -1,0 +1,141 @@
+//! A learned policy evaluated by `vxn-engine run --policy checkpoint:PATH`: it acts on the
+//! engine's own panoramas, spectrograms and targets, gives the same report twice, and a
+//! scenario whose sensors do not make what its model reads is refused with what to set.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+use candle_core::Device;
+use vxn_agents::vienna::ViennaConfig;
+use vxn_agents::{ModelConfig, NavigationModel};
+
+/// `vxn-engine run SCENARIO --policy POLICY --output OUTPUT`.
+fn run(scenario: &Path, policy: &str, output: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_vxn-engine"))
+        .args(["run", scenario.to_str().unwrap(), "--policy", policy])
+        .args(["--output", output.to_str().unwrap()])
+        .env("RAYON_NUM_THREADS", "2")
+        .output()
+        .unwrap()
+}
+
+/// A small scenario whose sensors make what the cpu-small preset reads, with cheap audio.
+const SENSORS_FOR_CPU_SMALL: &str = r#"
+name = "checkpoint-policy"
+seed = 5
+
+[world]
+train_scenes = 2
+val_unseen_scenes = 1
+
+[rules]
+max_steps = 12
+
+[render]
+rgb_resolution = 32
+depth_resolution = 32
+
+[audio.acoustics]
+ray_count = 100
+image_source_order = 1
+max_duration_seconds = 0.3
+
+[audio.listening]
+response_block_points = 2
+
+[audio.listening.spectrogram]
+n_fft = 124
+window_length = 120
+hop_length = 256
+
+[run]
+parallel_episodes = 8
+episodes_per_task = 2
+splits = ["val_seen"]
+record_steps = false
+maps_per_task = 0
+"#;
+
+fn save_untrained_cpu_small(directory: &Path) -> String {
+    let model = NavigationModel::new(
+        ModelConfig::Vienna(ViennaConfig::cpu_small()),
+        9,
+        &Device::Cpu,
+    )
+    .unwrap();
+    let path = directory.join("vienna.safetensors");
+    model.save(&path).unwrap();
+    path.display().to_string()
+}
+
+#[test]
+fn a_checkpoint_acts_on_the_engines_observations_and_reports_the_same_twice() {
+    let directory = tempfile::tempdir().unwrap();
+    let checkpoint = save_untrained_cpu_small(directory.path());
+    let scenario = directory.path().join("scenario.toml");
+    std::fs::write(&scenario, SENSORS_FOR_CPU_SMALL).unwrap();
+    let policy = format!("checkpoint:{checkpoint}");
+    let mut reports = Vec::new();
+    for name in ["first", "second"] {
+        let output = directory.path().join(name);
+        let result = run(&scenario, &policy, &output);
+        assert!(
+            result.status.success(),
+            "{}",
+            String::from_utf8_lossy(&result.stderr)
+        );
+        reports.push(std::fs::read(output.join("report.json")).unwrap());
+    }
+    assert!(reports[0] == reports[1], "the two runs differ");
+    let report: serde_json::Value = serde_json::from_slice(&reports[0]).unwrap();
+    assert_eq!(report["policy"], policy);
+    let results = report["results"].as_array().unwrap();
+    assert_eq!(results.len(), 4);
+    for result in results {
+        assert_eq!(result["episodes"], 2, "{result}");
+    }
+}
+
+#[test]
+fn sensors_that_do_not_match_the_model_are_refused_with_what_to_set() {
+    let directory = tempfile::tempdir().unwrap();
+    let checkpoint = save_untrained_cpu_small(directory.path());
+    let policy = format!("checkpoint:{checkpoint}");
+    let cases = [
+        (
+            SENSORS_FOR_CPU_SMALL.replace("rgb_resolution = 32", "rgb_resolution = 48"),
+            "render.rgb_resolution = 32",
+        ),
+        (
+            SENSORS_FOR_CPU_SMALL.replace("hop_length = 256", "hop_length = 160"),
+            "16×16",
+        ),
+        (
+            SENSORS_FOR_CPU_SMALL
+                .replace("[render]", "[unused]")
+                .replace("rgb_resolution = 32\ndepth_resolution = 32\n", ""),
+            "[render]",
+        ),
+    ];
+    for (index, (text, expected)) in cases.into_iter().enumerate() {
+        let text = text.replace("[unused]\n", "");
+        let scenario = directory.path().join(format!("case{index}.toml"));
+        std::fs::write(&scenario, text).unwrap();
+        let result = run(&scenario, &policy, &directory.path().join("out"));
+        let stderr = String::from_utf8_lossy(&result.stderr);
+        assert_eq!(result.status.code(), Some(1), "{stderr}");
+        assert!(stderr.contains(expected), "case {index}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{stderr}");
+    }
+    let missing = directory.path().join("missing.safetensors");
+    let scenario = directory.path().join("good.toml");
+    std::fs::write(&scenario, SENSORS_FOR_CPU_SMALL).unwrap();
+    let result = run(
+        &scenario,
+        &format!("checkpoint:{}", missing.display()),
+        &directory.path().join("out"),
+    );
+    let stderr = String::from_utf8_lossy(&result.stderr);
+    assert_eq!(result.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("missing.safetensors"), "{stderr}");
+}
