@@ -1,6 +1,7 @@
 //! A learned policy evaluated by `vxn-engine run --policy checkpoint:PATH`: it acts on the
-//! engine's own panoramas, spectrograms and targets, gives the same report twice, and a
-//! scenario whose sensors do not make what its model reads is refused with what to set.
+//! engine's own panoramas, spectrograms and targets, gives the same report whatever the thread
+//! count, and a scenario whose sensors do not make what its model reads is refused with what to
+//! set.
 
 use std::path::Path;
 use std::process::{Command, Output};
@@ -9,12 +10,16 @@ use candle_core::Device;
 use vxn_agents::vienna::ViennaConfig;
 use vxn_agents::{ModelConfig, NavigationModel};
 
-/// `vxn-engine run SCENARIO --policy POLICY --output OUTPUT`.
+/// `vxn-engine run SCENARIO --policy POLICY --output OUTPUT` on two threads.
 fn run(scenario: &Path, policy: &str, output: &Path) -> Output {
+    run_on_threads(scenario, policy, output, "2")
+}
+
+fn run_on_threads(scenario: &Path, policy: &str, output: &Path, threads: &str) -> Output {
     Command::new(env!("CARGO_BIN_EXE_vxn-engine"))
         .args(["run", scenario.to_str().unwrap(), "--policy", policy])
         .args(["--output", output.to_str().unwrap()])
-        .env("RAYON_NUM_THREADS", "2")
+        .env("RAYON_NUM_THREADS", threads)
         .output()
         .unwrap()
 }
@@ -69,16 +74,16 @@ fn save_untrained_cpu_small(directory: &Path) -> String {
 }
 
 #[test]
-fn a_checkpoint_acts_on_the_engines_observations_and_reports_the_same_twice() {
+fn a_checkpoint_acts_on_the_engines_observations_and_reports_the_same_on_one_and_two_threads() {
     let directory = tempfile::tempdir().unwrap();
     let checkpoint = save_untrained_cpu_small(directory.path());
     let scenario = directory.path().join("scenario.toml");
     std::fs::write(&scenario, SENSORS_FOR_CPU_SMALL).unwrap();
     let policy = format!("checkpoint:{checkpoint}");
     let mut reports = Vec::new();
-    for name in ["first", "second"] {
-        let output = directory.path().join(name);
-        let result = run(&scenario, &policy, &output);
+    for threads in ["1", "2"] {
+        let output = directory.path().join(threads);
+        let result = run_on_threads(&scenario, &policy, &output, threads);
         assert!(
             result.status.success(),
             "{}",
@@ -86,7 +91,7 @@ fn a_checkpoint_acts_on_the_engines_observations_and_reports_the_same_twice() {
         );
         reports.push(std::fs::read(output.join("report.json")).unwrap());
     }
-    assert!(reports[0] == reports[1], "the two runs differ");
+    assert!(reports[0] == reports[1], "one and two threads differ");
     let report: serde_json::Value = serde_json::from_slice(&reports[0]).unwrap();
     assert_eq!(report["policy"], policy);
     let results = report["results"].as_array().unwrap();
