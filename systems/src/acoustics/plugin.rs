@@ -1,6 +1,7 @@
 use std::time::Instant;
 
 use bevy_ecs::prelude::*;
+use rayon::prelude::*;
 use vxn_components::{AgentPose, EpisodeSlot, Task};
 
 use super::{
@@ -39,7 +40,6 @@ impl AudioWorld {
     /// The acoustic scenes of `scenes` (built in parallel), the sound bank with `config`'s WAV
     /// files, and an observer with an empty cache.
     pub fn new(config: &AudioConfig, scenes: &SceneLibrary) -> Result<Self, AudioSetupError> {
-        use rayon::prelude::*;
         let to_setup_error = |(key, message)| AudioSetupError::Config { key, message };
         config.validate().map_err(to_setup_error)?;
         let sounds = config.sound_bank()?;
