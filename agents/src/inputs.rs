@@ -198,7 +198,8 @@ pub struct Targets {
 
 impl Targets {
     /// Stacks host targets (one per row) into tensors; instructions are padded to
-    /// `instruction_tokens`.
+    /// `instruction_tokens`, and longer ones cut to their first `instruction_tokens` words (as
+    /// VLN-CE cuts them).
     pub fn from_targets(
         targets: &[&Target],
         layout: &ObservationLayout,
@@ -237,12 +238,10 @@ impl Targets {
                 }
                 Target::Object(category) => categories.push(category.task_category_id() as u32),
                 Target::Language(words) => {
-                    if words.is_empty() || words.len() > instruction_tokens {
-                        return Err(AgentError::Input(format!(
-                            "an instruction of {} tokens; 1 to {instruction_tokens} allowed",
-                            words.len()
-                        )));
+                    if words.is_empty() {
+                        return Err(AgentError::Input("an instruction of no tokens".into()));
                     }
+                    let words = &words[..words.len().min(instruction_tokens)];
                     tokens.extend_from_slice(words);
                     tokens.resize(tokens.len() + instruction_tokens - words.len(), 0);
                     lengths.push(words.len());

@@ -187,19 +187,11 @@ fn step_member(
         .map(|&slot| batch.episode_starts[slot])
         .collect();
     let instruction_tokens = model.config().perception().language.instruction_tokens;
-    // Instructions longer than the model reads are cut to their first words (as VLN-CE cuts
-    // them); other targets pass as they are.
-    let starting_targets: Vec<std::borrow::Cow<Target>> = rows
+    let starting_targets: Vec<&Target> = rows
         .iter()
         .filter(|&&slot| batch.episode_starts[slot])
-        .map(|&slot| match &observations.targets[slot] {
-            Target::Language(words) if words.len() > instruction_tokens => {
-                std::borrow::Cow::Owned(Target::Language(words[..instruction_tokens].to_vec()))
-            }
-            target => std::borrow::Cow::Borrowed(target),
-        })
+        .map(|&slot| &observations.targets[slot])
         .collect();
-    let starting_targets: Vec<&Target> = starting_targets.iter().map(AsRef::as_ref).collect();
     let targets = Targets::from_targets(&starting_targets, &layout, instruction_tokens, &device)?;
     let previous: Vec<u32> = rows
         .iter()

@@ -119,8 +119,9 @@ pub struct AudioObservations {
     pub listener_steps: u64,
     /// Wall time spent making observations since the start, seconds.
     pub seconds: f64,
-    listeners: Vec<(usize, ListenerState)>,
-    states: Vec<ListenerState>,
+    /// The slots that listened at the last step, and what each heard (in the same order).
+    listening_slots: Vec<usize>,
+    listeners: Vec<ListenerState>,
     scratch: Vec<f32>,
 }
 
@@ -132,9 +133,11 @@ impl AudioObservations {
 
     /// What `slot` heard at the last step, unless it was idle or silent.
     pub fn listener(&self, slot: usize) -> Option<&ListenerState> {
-        self.listeners
+        let row = self
+            .listening_slots
             .iter()
-            .find_map(|(listening, state)| (*listening == slot).then_some(state))
+            .position(|&listening| listening == slot)?;
+        Some(&self.listeners[row])
     }
 
     /// The goal sound of `slot`, `[12, F, T, 2]` (zeros unless it runs an audio-goal episode).
@@ -186,6 +189,7 @@ pub fn hear_observations(
     observations.observation_len = length;
     observations.spectrograms.resize(order.len() * length, 0.0);
     observations.goal_sounds.resize(order.len() * length, 0.0);
+    observations.listening_slots.clear();
     observations.listeners.clear();
     let mut new_goals = Vec::new();
     for (slot, &entity) in order.iter().enumerate() {
@@ -206,25 +210,19 @@ pub fn hear_observations(
         };
         let object =
             &scenes.scenes[episode.scene as usize].objects[episode.sound.instance as usize];
-        observations.listeners.push((
-            slot,
-            ListenerState {
-                scene: episode.scene as usize,
-                source: emitter_position(object),
-                sound,
-                position: pose.position,
-                yaw: pose.yaw,
-                step: clock.step - active.started_at_step,
-            },
-        ));
+        observations.listening_slots.push(slot);
+        observations.listeners.push(ListenerState {
+            scene: episode.scene as usize,
+            source: emitter_position(object),
+            sound,
+            position: pose.position,
+            yaw: pose.yaw,
+            step: clock.step - active.started_at_step,
+        });
         if starting && episode.task == Task::AudioGoal {
             new_goals.push(slot);
         }
     }
-    observations.states.clear();
-    observations
-        .states
-        .extend(observations.listeners.iter().map(|(_, state)| *state));
     let every_slot_listens = observations.listeners.len() == order.len();
     let out = if every_slot_listens {
         &mut observations.spectrograms
@@ -236,10 +234,10 @@ pub fn hear_observations(
     };
     audio
         .observer
-        .observe(&audio.scenes, &audio.sounds, &observations.states, out)
+        .observe(&audio.scenes, &audio.sounds, &observations.listeners, out)
         .expect("the audio world was built for these scenes and sounds");
     if !every_slot_listens {
-        for (row, (slot, _)) in observations.listeners.iter().enumerate() {
+        for (row, slot) in observations.listening_slots.iter().enumerate() {
             observations.spectrograms[slot * length..(slot + 1) * length]
                 .copy_from_slice(&observations.scratch[row * length..(row + 1) * length]);
         }

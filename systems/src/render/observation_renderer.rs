@@ -63,29 +63,32 @@ impl ObservationRenderer {
         }
     }
 
-    /// Renders one sub-view alone, exactly as [`ObservationRenderer::render_panoramas`] renders
-    /// it for agent `agent` at step `step`; see [`render_view`].
+    /// Renders sub-view `sub_view` of each `(agent, camera)` alone, exactly as
+    /// [`ObservationRenderer::render_panoramas`] renders it for that agent at step `step` (see
+    /// [`render_view`]): in parallel on the CPU, one batch per view on the GPU. Goal images are
+    /// sub-view 0 at the goal pose.
     ///
     /// # Panics
-    /// If the camera's scene was not given to [`ObservationRenderer::new`].
-    pub fn render_view(
+    /// If a camera's scene was not given to [`ObservationRenderer::new`].
+    pub fn render_views(
         &mut self,
-        camera: &PanoramaCamera,
+        views: &[(u32, PanoramaCamera)],
         sub_view: usize,
         config: &RenderConfig,
         step: u64,
-        agent: u32,
-    ) -> Result<ViewImage, RenderError> {
+    ) -> Result<Vec<ViewImage>, RenderError> {
         match self {
-            Self::Cpu(raycasters) => Ok(render_view(
-                &raycasters[camera.scene as usize],
-                camera,
-                sub_view,
-                config,
-                step,
-                agent,
-            )),
-            Self::Wgpu(renderer) => renderer.render_view(camera, sub_view, config, step, agent),
+            Self::Cpu(raycasters) => Ok(views
+                .par_iter()
+                .map(|(agent, camera)| {
+                    let raycaster = &raycasters[camera.scene as usize];
+                    render_view(raycaster, camera, sub_view, config, step, *agent)
+                })
+                .collect()),
+            Self::Wgpu(renderer) => views
+                .iter()
+                .map(|(agent, camera)| renderer.render_view(camera, sub_view, config, step, *agent))
+                .collect(),
         }
     }
 }

@@ -2,13 +2,9 @@ use std::time::Instant;
 
 use bevy_ecs::prelude::*;
 use image::RgbImage;
-use rayon::prelude::*;
 use vxn_components::{AgentBody, AgentPose, EpisodeSlot, TargetDescription};
 
-use super::{
-    ObservationRenderer, PanoramaBuffers, PanoramaCamera, RenderConfig, RenderStats, ViewImage,
-    render_view,
-};
+use super::{ObservationRenderer, PanoramaBuffers, PanoramaCamera, RenderConfig, RenderStats};
 use crate::episodes::{ActiveEpisode, SlotOrder};
 use crate::navigation::NavigationSystems;
 use crate::{Plugin, SimulationApp, StepClock, StepSet};
@@ -120,7 +116,7 @@ pub fn render_observations(
             &prepared.episode.target,
         ) {
             new_goal_views.push((
-                slot,
+                slot as u32,
                 PanoramaCamera {
                     scene,
                     position: *position + lift,
@@ -143,8 +139,12 @@ pub fn render_observations(
     observations
         .goal_images
         .resize(order.len() * view_length, 0);
-    let goal_views = render_goal_views(render, &new_goal_views, clock.step);
-    for (slot, view) in &goal_views {
+    let goal_views = render
+        .renderer
+        .render_views(&new_goal_views, 0, &render.config, clock.step)
+        .expect("the renderer was created for these scenes and settings");
+    for ((slot, _), view) in new_goal_views.iter().zip(&goal_views) {
+        let slot = *slot as usize;
         observations.goal_images[slot * view_length..(slot + 1) * view_length]
             .copy_from_slice(&view.rgb);
     }
@@ -152,34 +152,4 @@ pub fn render_observations(
         stats.rays_cast + goal_views.len() as u64 * render.config.rays_per_view();
     observations.stats.views += stats.views + goal_views.len() as u64;
     observations.seconds += started.elapsed().as_secs_f64();
-}
-
-/// Sub-view 0 at each goal pose: in parallel on the CPU, in one batch per view on the GPU.
-fn render_goal_views(
-    render: &mut RenderWorld,
-    goals: &[(usize, PanoramaCamera)],
-    step: u64,
-) -> Vec<(usize, ViewImage)> {
-    let config = &render.config;
-    match &mut render.renderer {
-        ObservationRenderer::Cpu(raycasters) => goals
-            .par_iter()
-            .map(|(slot, camera)| {
-                let raycaster = &raycasters[camera.scene as usize];
-                (
-                    *slot,
-                    render_view(raycaster, camera, 0, config, step, *slot as u32),
-                )
-            })
-            .collect(),
-        ObservationRenderer::Wgpu(renderer) => goals
-            .iter()
-            .map(|(slot, camera)| {
-                let view = renderer
-                    .render_view(camera, 0, config, step, *slot as u32)
-                    .expect("the renderer was created for these scenes and settings");
-                (*slot, view)
-            })
-            .collect(),
-    }
 }
