@@ -11,5 +11,6 @@ pub mod render;
 pub mod reward;
 pub mod scene;
 pub mod tasks;
+mod triangle_bvh;
 
 pub use app::{Plugin, SimulationApp, StepClock, StepSet, StepTimings};

@@ -4,21 +4,15 @@
 use std::collections::HashMap;
 
 use glam::Vec3;
-use parry3d::bounding_volume::Aabb;
-use parry3d::partitioning::{Bvh, BvhBuildStrategy};
-use parry3d::query::Ray;
 use thiserror::Error;
 use vxn_components::{Material, Scene, TriangleMesh};
 
 use super::{BAND_COUNT, BandValues};
+use crate::triangle_bvh::TriangleBvh;
 
 /// Ray hits closer than this to a ray's origin are ignored, so that rays leaving a surface do not
 /// hit it again, metres.
 pub(crate) const SURFACE_EPSILON: f32 = 1e-4;
-
-/// How far outside a triangle's edges (in barycentric units) a ray still hits it, so that rays
-/// through the shared edge of two triangles cannot slip between them.
-const EDGE_TOLERANCE: f32 = 1e-5;
 
 /// Why a scene cannot be simulated.
 #[derive(Clone, Debug, PartialEq, Error)]
@@ -69,12 +63,9 @@ impl Plane {
     }
 }
 
-/// A triangle prepared for ray casting, with the acoustics of its material.
+/// The acoustics of a triangle's material, and its plane.
 #[derive(Clone, Debug)]
 pub(crate) struct AcousticTriangle {
-    corner: Vec3,
-    edge_a: Vec3,
-    edge_b: Vec3,
     /// Unit normal of the side the triangle's corners wind counter-clockwise on.
     pub normal: Vec3,
     /// Index of the triangle's plane in [`AcousticScene::plane`]; coplanar triangles facing the
@@ -84,41 +75,6 @@ pub(crate) struct AcousticTriangle {
     pub reflectance: BandValues,
     /// The fraction of the reflected energy scattered diffusely.
     pub scattering: f32,
-}
-
-impl AcousticTriangle {
-    /// The three corners.
-    fn corners(&self) -> [Vec3; 3] {
-        [
-            self.corner,
-            self.corner + self.edge_a,
-            self.corner + self.edge_b,
-        ]
-    }
-
-    /// The distance along `direction` (a unit vector) at which a ray from `origin` crosses the
-    /// triangle, from either side, if it does between [`SURFACE_EPSILON`] and `max_distance`
-    /// (Möller–Trumbore).
-    fn ray_distance(&self, origin: Vec3, direction: Vec3, max_distance: f32) -> Option<f32> {
-        let p = direction.cross(self.edge_b);
-        let determinant = self.edge_a.dot(p);
-        if determinant == 0.0 {
-            return None;
-        }
-        let inverse = 1.0 / determinant;
-        let from_corner = origin - self.corner;
-        let u = from_corner.dot(p) * inverse;
-        if !(-EDGE_TOLERANCE..=1.0 + EDGE_TOLERANCE).contains(&u) {
-            return None;
-        }
-        let q = from_corner.cross(self.edge_a);
-        let v = direction.dot(q) * inverse;
-        if v < -EDGE_TOLERANCE || u + v > 1.0 + EDGE_TOLERANCE {
-            return None;
-        }
-        let distance = self.edge_b.dot(q) * inverse;
-        (SURFACE_EPSILON < distance && distance < max_distance).then_some(distance)
-    }
 }
 
 /// Where a ray first met the mesh.
@@ -132,9 +88,10 @@ pub(crate) struct RayHit {
 /// reflectance and the scattering of its material. Degenerate (zero-area) triangles are left out;
 /// a scene without triangles is a free field.
 pub struct AcousticScene {
+    /// In the hierarchy's leaf order, so that a hit's index is the triangle's.
     triangles: Vec<AcousticTriangle>,
     planes: Vec<Plane>,
-    bvh: Bvh,
+    bvh: TriangleBvh,
 }
 
 impl AcousticScene {
@@ -175,6 +132,7 @@ impl AcousticScene {
         }
 
         let mut triangles = Vec::with_capacity(mesh.triangles.len());
+        let mut corners = Vec::with_capacity(mesh.triangles.len());
         let mut planes = Vec::new();
         let mut plane_ids = HashMap::new();
         for (index, (vertices, label)) in mesh.triangles.iter().zip(&mesh.labels).enumerate() {
@@ -215,27 +173,24 @@ impl AcousticScene {
             for (value, absorption) in reflectance.iter_mut().zip(material.absorption) {
                 *value = 1.0 - absorption;
             }
+            corners.push([a, b, c]);
             triangles.push(AcousticTriangle {
-                corner: a,
-                edge_a: b - a,
-                edge_b: c - a,
                 normal,
                 plane,
                 reflectance,
                 scattering: material.scattering,
             });
         }
-        let boxes: Vec<Aabb> = triangles
+        let bvh = TriangleBvh::from_triangles(corners);
+        let triangles = bvh
+            .mesh_indices
             .iter()
-            .map(|triangle| {
-                let [a, b, c] = triangle.corners();
-                Aabb::new(a.min(b).min(c), a.max(b).max(c))
-            })
+            .map(|&index| triangles[index as usize].clone())
             .collect();
         Ok(Self {
-            bvh: Bvh::from_leaves(BvhBuildStrategy::Binned, &boxes),
             triangles,
             planes,
+            bvh,
         })
     }
 
@@ -257,8 +212,12 @@ impl AcousticScene {
         if length <= 2.0 * SURFACE_EPSILON {
             return true;
         }
-        self.cast_ray(from, offset / length, length - SURFACE_EPSILON)
-            .is_none()
+        self.triangles.is_empty()
+            || !self.bvh.hits_any(
+                from,
+                offset / length,
+                SURFACE_EPSILON..length - SURFACE_EPSILON,
+            )
     }
 
     /// The first triangle a ray from `origin` along the unit vector `direction` crosses, from
@@ -269,10 +228,41 @@ impl AcousticScene {
         direction: Vec3,
         max_distance: f32,
     ) -> Option<RayHit> {
-        let ray = Ray::new(origin, direction);
+        self.first_hit(origin, direction, SURFACE_EPSILON..max_distance, None)
+    }
+
+    /// The first triangle, not in plane `leaving` (the one a reflected ray leaves from, if
+    /// any), that a ray from `origin` along the unit vector `direction` crosses, from either
+    /// side, closer than `max_distance`. With a plane to leave, hits at any distance count, so
+    /// that a ray reflected next to a corner cannot slip through the other wall.
+    pub(crate) fn cast_ray_leaving(
+        &self,
+        origin: Vec3,
+        direction: Vec3,
+        max_distance: f32,
+        leaving: Option<u32>,
+    ) -> Option<RayHit> {
+        let nearest = if leaving.is_some() {
+            0.0
+        } else {
+            SURFACE_EPSILON
+        };
+        self.first_hit(origin, direction, nearest..max_distance, leaving)
+    }
+
+    fn first_hit(
+        &self,
+        origin: Vec3,
+        direction: Vec3,
+        range: std::ops::Range<f32>,
+        leaving: Option<u32>,
+    ) -> Option<RayHit> {
+        if self.triangles.is_empty() {
+            return None;
+        }
         self.bvh
-            .cast_ray(&ray, max_distance, |leaf, closest| {
-                self.triangles[leaf as usize].ray_distance(origin, direction, closest)
+            .first_hit(origin, direction, range, |triangle| {
+                leaving == Some(self.triangles[triangle as usize].plane)
             })
             .map(|(triangle, distance)| RayHit { distance, triangle })
     }

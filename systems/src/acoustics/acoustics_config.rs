@@ -33,8 +33,14 @@ pub struct AcousticsConfig {
     pub image_source_search_rays: u32,
     /// Rays traced from the source for the late reverberant tail (zero: no tail).
     pub ray_count: u32,
-    /// Radius of the sphere around the listener that collects the tail's rays, metres.
+    /// Radius of the sphere around the listener that collects the tail's rays, metres; only its
+    /// part in sight of the listener counts. A wider sphere catches more rays (a smoother tail
+    /// from fewer rays) but blurs the tail over more space and time (`radius / c` either way).
     pub listener_radius: f32,
+    /// How long the tail's rays are followed, seconds; the envelope after that continues along
+    /// the decay of the energy the rays still carry (see [`super::room_impulse_response`]).
+    /// From [`Self::max_duration_seconds`] up, the rays are followed to the response's end.
+    pub ray_trace_seconds: f32,
     /// Width of the bins of the tail's energy envelope, seconds.
     pub histogram_bin_seconds: f32,
     /// A tail ray stops once its energy has fallen this many decibels in every band.
@@ -60,8 +66,9 @@ impl Default for AcousticsConfig {
             max_duration_seconds: 1.0,
             image_source_order: 3,
             image_source_search_rays: 1000,
-            ray_count: 2000,
-            listener_radius: 0.5,
+            ray_count: 300,
+            listener_radius: 1.5,
+            ray_trace_seconds: 0.25,
             histogram_bin_seconds: 0.004,
             ray_energy_floor_db: 60.0,
             ray_roulette_db: 30.0,
@@ -87,6 +94,7 @@ impl AcousticsConfig {
             ("speed_of_sound", self.speed_of_sound),
             ("listener_radius", self.listener_radius),
             ("histogram_bin_seconds", self.histogram_bin_seconds),
+            ("ray_trace_seconds", self.ray_trace_seconds),
             ("ray_energy_floor_db", self.ray_energy_floor_db),
             ("ray_roulette_db", self.ray_roulette_db),
         ];
@@ -131,6 +139,11 @@ impl AcousticsConfig {
     /// Samples in a rendered response.
     pub fn sample_count(&self) -> usize {
         (self.max_duration_seconds * self.sample_rate as f32).round() as usize
+    }
+
+    /// How long tail rays are followed, seconds: at most the response's length.
+    pub(crate) fn traced_seconds(&self) -> f32 {
+        self.ray_trace_seconds.min(self.max_duration_seconds)
     }
 
     /// The longest path a response keeps, metres.

@@ -162,13 +162,15 @@ fn follow_specular_ray(
         planes: [0; MAX_ORDER],
     };
     let mut remaining = config.max_path_length();
+    let mut leaving = None;
     for _ in 0..config.image_source_order {
-        let Some(hit) = scene.cast_ray(origin, direction, remaining) else {
+        let Some(hit) = scene.cast_ray_leaving(origin, direction, remaining, leaving) else {
             return;
         };
         let triangle = scene.triangle(hit.triangle);
         sequence.planes[sequence.length as usize] = triangle.plane;
         sequence.length += 1;
+        leaving = Some(triangle.plane);
         visit(sequence);
         remaining -= hit.distance;
         origin += direction * hit.distance;

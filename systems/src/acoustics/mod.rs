@@ -7,10 +7,12 @@
 //!
 //! [`room_impulse_response`] is a hybrid method: the direct path and the specular reflections up
 //! to [`AcousticsConfig::image_source_order`] come from image sources checked against the mesh;
-//! everything later comes from stochastic ray tracing (with Russian roulette in the late decay),
-//! kept as an energy envelope per octave band. [`room_impulse_responses`] computes the responses
-//! of many listeners to one source at once, sharing the source's rays, which cost most of a
-//! response: a batch of 64 listeners costs a few percent of 64 single responses.
+//! everything later comes from stochastic ray tracing, kept as an energy envelope per octave
+//! band: rays are followed for [`AcousticsConfig::ray_trace_seconds`] (with Russian roulette once
+//! they are faint), and the envelope then continues along the decay of the energy they still
+//! carry. [`room_impulse_responses`] computes the responses of many listeners to one source at
+//! once, sharing the source's rays, which cost most of a response: a batch of 64 listeners costs
+//! a fraction of 64 single responses.
 //! [`render_mono`], [`render_binaural`] and [`render_binaural_directions`] turn a
 //! [`RoomResponse`] into sampled impulse responses (arrivals at their exact, fractional times;
 //! a [`SphericalHead`] for the two ears).

@@ -2,7 +2,7 @@
 
 use std::f32::consts::{PI, TAU};
 
-use glam::Vec3;
+use glam::{Quat, Vec3};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use rayon::prelude::*;
@@ -12,7 +12,7 @@ use super::{AcousticScene, AcousticsConfig, BAND_COUNT, BandValues, EnergyEnvelo
 
 /// Rays traced one after the other by one task; fixed, so that the sums (and so the results)
 /// do not depend on how rayon schedules the tasks.
-const RAYS_PER_TASK: u32 = 64;
+const RAYS_PER_TASK: u32 = 16;
 
 /// Tasks run in parallel at a time; their partial envelopes are then added up in task order.
 /// This bounds the memory of the partial envelopes for many listeners.
@@ -41,7 +41,9 @@ pub(crate) fn late_tails(
     listeners: &[Vec3],
 ) -> Vec<EnergyEnvelope> {
     let bin_count = (config.max_duration_seconds / config.histogram_bin_seconds).ceil() as usize;
-    let mut band_energy = vec![[0.0; BAND_COUNT]; bin_count * listeners.len()];
+    // The listeners' envelopes one after the other, then the energy the rays carry at the start
+    // of each bin.
+    let mut band_energy = vec![[0.0; BAND_COUNT]; bin_count * (listeners.len() + 1)];
     if config.ray_count > 0 && scene.triangle_count() > 0 && !listeners.is_empty() {
         let tracer = RayTracer::new(scene, config, source, listeners, bin_count);
         let task_count = config.ray_count.div_ceil(RAYS_PER_TASK);
@@ -67,13 +69,66 @@ pub(crate) fn late_tails(
             }
         }
     }
-    band_energy
+    let (envelopes, in_flight) = band_energy.split_at_mut(bin_count * listeners.len());
+    let traced_bins = (config.traced_seconds() / config.histogram_bin_seconds) as usize;
+    if traced_bins < bin_count {
+        for envelope in envelopes.chunks_exact_mut(bin_count) {
+            extend_along_the_decay(envelope, in_flight, traced_bins);
+        }
+    }
+    envelopes
         .chunks_exact(bin_count)
         .map(|envelope| EnergyEnvelope {
             bin_seconds: config.histogram_bin_seconds,
             band_energy: envelope.to_vec(),
         })
         .collect()
+}
+
+/// Fills an envelope's bins from `traced_bins` on, which the rays did not reach, along the decay
+/// of the energy the rays still carried (`in_flight`, per bin): per band, a least-squares line
+/// through its logarithm over the second half of the traced bins is extended, scaled by the
+/// ratio of the envelope's energy to the energy in flight over the same bins. Once the sound
+/// field is mixed, a listener's share of the energy in flight stays the same, so its tail goes
+/// on decaying as the whole does.
+fn extend_along_the_decay(
+    envelope: &mut [BandValues],
+    in_flight: &[BandValues],
+    traced_bins: usize,
+) {
+    let fitted = traced_bins / 2..traced_bins;
+    for band in 0..BAND_COUNT {
+        let points: Vec<(f64, f64)> = fitted
+            .clone()
+            .filter(|&bin| in_flight[bin][band] > 0.0)
+            .map(|bin| (bin as f64, (in_flight[bin][band] as f64).ln()))
+            .collect();
+        let band_sum = |bins: &[BandValues]| -> f64 {
+            bins[fitted.clone()]
+                .iter()
+                .map(|bin| bin[band] as f64)
+                .sum()
+        };
+        let (heard, carried) = (band_sum(envelope), band_sum(in_flight));
+        let (slope, intercept) = if points.len() >= 2 && carried > 0.0 {
+            let count = points.len() as f64;
+            let mean_bin = points.iter().map(|p| p.0).sum::<f64>() / count;
+            let mean_log = points.iter().map(|p| p.1).sum::<f64>() / count;
+            let covariance: f64 = points
+                .iter()
+                .map(|p| (p.0 - mean_bin) * (p.1 - mean_log))
+                .sum();
+            let variance: f64 = points.iter().map(|p| (p.0 - mean_bin).powi(2)).sum();
+            // Energy in flight never grows; a flat line is a room that does not absorb.
+            let slope = (covariance / variance).min(0.0);
+            (slope, mean_log - slope * mean_bin + (heard / carried).ln())
+        } else {
+            (0.0, f64::NEG_INFINITY)
+        };
+        for (bin, energy) in envelope.iter_mut().enumerate().skip(traced_bins) {
+            energy[band] = (intercept + slope * bin as f64).exp() as f32;
+        }
+    }
 }
 
 /// A straight piece of a ray's path.
@@ -98,6 +153,11 @@ struct RayTracer<'a> {
     scene: &'a AcousticScene,
     source: Vec3,
     receivers: Vec<Receiver>,
+    /// Rays leave the source along evenly spread (Fibonacci) directions turned by this
+    /// rotation, drawn from the seed: stratified, so that the early tail, which depends most on
+    /// where the rays first go, is less left to chance.
+    emission_rotation: Quat,
+    ray_count: u32,
     /// Where the receivers are, to find those near a segment.
     receiver_cells: ReceiverCells,
     radius_squared: f32,
@@ -136,10 +196,12 @@ impl<'a> RayTracer<'a> {
             scene,
             source,
             receivers,
+            emission_rotation: random_rotation(config.seed),
+            ray_count: config.ray_count,
             receiver_cells: ReceiverCells::new(listeners, radius),
             radius_squared: radius * radius,
             air: config.air_energy_attenuation(),
-            max_length: config.max_path_length(),
+            max_length: config.traced_seconds() * config.speed_of_sound,
             energy_floor: 10f32.powf(-config.ray_energy_floor_db / 10.0),
             roulette_threshold: 10f32.powf(-config.ray_roulette_db / 10.0),
             image_source_order: config.image_source_order,
@@ -150,21 +212,31 @@ impl<'a> RayTracer<'a> {
     }
 
     /// Traces ray `index` (its random draws depend on the seed and the index only) and adds what
-    /// it deposits to `envelopes`, the listeners' envelopes one after the other.
+    /// it deposits to `envelopes`, the listeners' envelopes one after the other, and the energy
+    /// it carries to the energy in flight after them.
     fn trace(&self, index: u32, envelopes: &mut [BandValues]) {
+        let (envelopes, in_flight) = envelopes.split_at_mut(self.receivers.len() * self.bin_count);
         let stream = self
             .seed
             .wrapping_add((index as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
         let mut rng = Pcg64Mcg::seed_from_u64(stream);
         let mut origin = self.source;
-        let mut direction = uniform_direction(&mut rng);
+        let mut direction = self.emission_rotation * fibonacci_direction(index, self.ray_count);
         let mut energy = [1.0f32; BAND_COUNT];
         let mut travelled = 0.0;
         let mut reflections = 0;
+        // The plane the ray leaves from, which it cannot hit again.
+        let mut leaving = None;
         loop {
             let remaining = self.max_length - travelled;
-            let hit = self.scene.cast_ray(origin, direction, remaining);
-            let segment = hit.map_or(remaining, |hit| hit.distance);
+            let hit = self
+                .scene
+                .cast_ray_leaving(origin, direction, f32::INFINITY, leaving);
+            let segment = hit.map_or(remaining, |hit| hit.distance.min(remaining));
+            // A ray that hits nothing leaves the scene, and its energy with it.
+            if hit.is_some() {
+                self.carry(travelled, segment, &energy, in_flight);
+            }
             if reflections > self.image_source_order {
                 let segment = Segment {
                     origin,
@@ -180,12 +252,13 @@ impl<'a> RayTracer<'a> {
                     self.deposit(&self.receivers[listener], &segment, &energy, envelope);
                 }
             }
-            let Some(hit) = hit else {
+            let Some(hit) = hit.filter(|hit| hit.distance <= remaining) else {
                 return;
             };
             travelled += segment;
             reflections += 1;
             let triangle = self.scene.triangle(hit.triangle);
+            leaving = Some(triangle.plane);
             let mut loudest = 0.0f32;
             for ((value, reflectance), air) in
                 energy.iter_mut().zip(triangle.reflectance).zip(self.air)
@@ -223,6 +296,26 @@ impl<'a> RayTracer<'a> {
         }
     }
 
+    /// Adds the ray's `energy` to the energy in flight of every bin that starts while it travels
+    /// a segment of `length` from `travelled` metres.
+    fn carry(
+        &self,
+        travelled: f32,
+        length: f32,
+        energy: &BandValues,
+        in_flight: &mut [BandValues],
+    ) {
+        let first = (travelled * self.bins_per_metre).ceil() as usize;
+        let end =
+            (((travelled + length) * self.bins_per_metre).ceil() as usize).min(self.bin_count);
+        for (bin, carried) in in_flight.iter_mut().enumerate().take(end).skip(first) {
+            let distance = bin as f32 / self.bins_per_metre;
+            for ((total, energy), air) in carried.iter_mut().zip(energy).zip(self.air) {
+                *total += energy * (-air * distance).exp();
+            }
+        }
+    }
+
     /// Adds the energy of a ray segment that crosses `receiver`'s sphere, if it does.
     fn deposit(
         &self,
@@ -238,13 +331,20 @@ impl<'a> RayTracer<'a> {
             return;
         }
         let half_chord = (self.radius_squared - miss_squared).sqrt();
-        let chord = (along + half_chord).min(segment.length) - (along - half_chord).max(0.0);
+        let (entry, exit) = (
+            (along - half_chord).max(0.0),
+            (along + half_chord).min(segment.length),
+        );
+        let chord = exit - entry;
         if chord <= 0.0 {
             return;
         }
         let distance = segment.travelled + along.clamp(0.0, segment.length);
         let bin = (distance * self.bins_per_metre) as usize;
-        if bin >= self.bin_count {
+        // The part of the sphere behind a wall or an object is not the listener's: a chord
+        // counts when its middle is in sight of the listener.
+        let middle = segment.origin + segment.direction * (0.5 * (entry + exit));
+        if bin >= self.bin_count || !self.scene.is_unobstructed(receiver.centre, middle) {
             return;
         }
         let weight = chord * receiver.deposit_per_metre;
@@ -362,12 +462,14 @@ fn visible_sphere_volume(scene: &AcousticScene, centre: Vec3, radius: f32) -> f3
     4.0 / 3.0 * PI * cubed_reach / VOLUME_DIRECTIONS as f32
 }
 
-/// A direction drawn uniformly over the sphere.
-fn uniform_direction(rng: &mut Pcg64Mcg) -> Vec3 {
-    let y = 1.0 - 2.0 * rng.random::<f32>();
-    let radius = (1.0 - y * y).max(0.0).sqrt();
-    let (sin, cos) = (TAU * rng.random::<f32>()).sin_cos();
-    Vec3::new(radius * cos, y, radius * sin)
+/// A rotation drawn uniformly from `seed` (Shoemake's uniform unit quaternion).
+fn random_rotation(seed: u64) -> Quat {
+    let mut rng = Pcg64Mcg::seed_from_u64(seed ^ 0x5EED_0F0E_A115);
+    let [u, v, w]: [f32; 3] = std::array::from_fn(|_| rng.random());
+    let (low, high) = ((1.0 - u).sqrt(), u.sqrt());
+    let (sin_v, cos_v) = (TAU * v).sin_cos();
+    let (sin_w, cos_w) = (TAU * w).sin_cos();
+    Quat::from_xyzw(low * sin_v, low * cos_v, high * sin_w, high * cos_w).normalize()
 }
 
 /// A direction drawn from Lambert's cosine law around the unit `normal`.

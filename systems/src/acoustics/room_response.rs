@@ -73,13 +73,17 @@ pub struct RoomResponse {
 ///    tail's rays), so that the image sources and the tail each count the energy of their
 ///    reflection orders once;
 /// 3. stochastic ray tracing (Kuttruff, Vorländer) for the late tail: rays leave the source in
-///    random directions, reflect specularly or (with the material's scattering probability)
-///    diffusely, lose `α` of their energy per band at every reflection and air absorption along
-///    the way, and deposit energy in the tail's histogram while they cross a sphere around the
-///    listener once they have reflected more often than the image-source order. Rays whose
-///    energy has fallen by [`AcousticsConfig::ray_roulette_db`] play Russian roulette (which
-///    keeps the expected energy), and stop below [`AcousticsConfig::ray_energy_floor_db`] or at
-///    the response's end.
+///    evenly spread directions (turned at random), reflect specularly or (with the material's
+///    scattering probability) diffusely, lose `α` of their energy per band at every reflection
+///    and air absorption along the way, and deposit energy in the tail's histogram while they
+///    cross the part of a sphere around the listener that the listener sees, once they have
+///    reflected more often than the image-source order. Rays whose energy has fallen by
+///    [`AcousticsConfig::ray_roulette_db`] play Russian roulette (which keeps the expected
+///    energy), and stop below [`AcousticsConfig::ray_energy_floor_db`] or after
+///    [`AcousticsConfig::ray_trace_seconds`]. Past that time, each band of the envelope
+///    continues along the exponential decay fitted to the energy all rays still carried over the
+///    second half of the traced time, at the listener's share of it over the same bins: once
+///    the field is mixed, the tail everywhere decays as the room's energy does.
 ///
 /// The result is deterministic for a given `config.seed` whatever the number of threads.
 ///

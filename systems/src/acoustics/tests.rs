@@ -647,3 +647,152 @@ fn hybrid_response_timing() {
         start.elapsed().as_secs_f64() * 1e3
     );
 }
+
+/// Per band, the energy of a response's arrivals and tail binned like its tail.
+fn band_energy_bins(response: &RoomResponse) -> Vec<BandValues> {
+    let mut bins = response.tail.band_energy.clone();
+    for arrival in &response.arrivals {
+        let bin = (arrival.time_seconds / response.tail.bin_seconds) as usize;
+        if let Some(bin) = bins.get_mut(bin) {
+            for (total, amplitude) in bin.iter_mut().zip(arrival.amplitude) {
+                *total += amplitude * amplitude;
+            }
+        }
+    }
+    bins
+}
+
+/// The reverberation time of one band of binned energies from a least-squares line through its
+/// Schroeder decay curve (the energy still to come, backward-integrated from the end) between
+/// 0.1 s and 0.7 s, seconds: late enough to be past the early reflections, early enough that
+/// the response's end barely bends the curve.
+fn fitted_decay_time(bins: &[BandValues], band: usize, bin_seconds: f32) -> f64 {
+    let mut remaining: Vec<f64> = bins.iter().map(|bin| bin[band] as f64).collect();
+    for index in (0..remaining.len() - 1).rev() {
+        remaining[index] += remaining[index + 1];
+    }
+    let points: Vec<(f64, f64)> = remaining
+        .iter()
+        .enumerate()
+        .map(|(index, &energy)| {
+            (
+                index as f64 * bin_seconds as f64,
+                10.0 * (energy / remaining[0]).log10(),
+            )
+        })
+        .filter(|&(time, _)| (0.1..=0.7).contains(&time))
+        .collect();
+    let count = points.len() as f64;
+    let mean_time = points.iter().map(|p| p.0).sum::<f64>() / count;
+    let mean_level = points.iter().map(|p| p.1).sum::<f64>() / count;
+    let covariance: f64 = points
+        .iter()
+        .map(|p| (p.0 - mean_time) * (p.1 - mean_level))
+        .sum();
+    let variance: f64 = points.iter().map(|p| (p.0 - mean_time).powi(2)).sum();
+    -60.0 / (covariance / variance)
+}
+
+/// How far the tails of `config` are from those of `reference` over source–listener `pairs`,
+/// averaged over pairs and bands: the relative error of the decay time
+/// ([`fitted_decay_time`]) and the absolute level difference of the tail's energy, decibels.
+fn tail_errors(
+    scene: &AcousticScene,
+    pairs: &[(Vec3, Vec3)],
+    config: &AcousticsConfig,
+    reference: &AcousticsConfig,
+) -> (f64, f64) {
+    let (mut decay_error, mut level_error) = (0.0, 0.0);
+    for &(source, listener) in pairs {
+        let [response, fine] = [config, reference]
+            .map(|config| room_impulse_response(scene, config, source, listener));
+        let [bins, fine_bins] = [&response, &fine].map(band_energy_bins);
+        let [energy, fine_energy] = [&response, &fine].map(|response| response.tail.total_energy());
+        for band in 0..BAND_COUNT {
+            let [decay, fine_decay] = [&bins, &fine_bins]
+                .map(|bins| fitted_decay_time(bins, band, config.histogram_bin_seconds));
+            decay_error += (decay / fine_decay - 1.0).abs();
+            level_error += (10.0 * (energy[band] as f64 / fine_energy[band] as f64).log10()).abs();
+        }
+    }
+    let count = (pairs.len() * BAND_COUNT) as f64;
+    (decay_error / count, level_error / count)
+}
+
+/// The reference for the tail: 40,000 rays followed to the response's end into a sphere of
+/// 0.5 m.
+fn fine_tail_config() -> AcousticsConfig {
+    AcousticsConfig {
+        ray_count: 40_000,
+        ray_trace_seconds: 1.0,
+        listener_radius: 0.5,
+        ..AcousticsConfig::default()
+    }
+}
+
+#[test]
+fn the_default_tail_matches_a_fine_reference() {
+    // The reference follows many more rays to the end of the response into a smaller sphere;
+    // the default follows its rays for a quarter of it and continues along the decay of the
+    // energy still in flight.
+    let acoustic = AcousticScene::from_scene(&RoomBuilder::furnished_room()).unwrap();
+    let pairs = [
+        (Vec3::new(0.8, 1.5, 4.7), Vec3::new(6.2, 1.2, 0.2)),
+        (Vec3::new(3.5, 2.2, 2.5), Vec3::new(0.4, 1.6, 0.2)),
+        (Vec3::new(6.6, 1.0, 4.6), Vec3::new(3.0, 1.7, 4.7)),
+    ];
+    let reference = fine_tail_config();
+    let (decay_error, level_error) =
+        tail_errors(&acoustic, &pairs, &AcousticsConfig::default(), &reference);
+    // Pyroomacoustics' setting: 2000 rays followed to the end into a 0.5 m sphere.
+    let whole_trace = AcousticsConfig {
+        ray_count: 2000,
+        ..reference.clone()
+    };
+    let (whole_decay_error, whole_level_error) =
+        tail_errors(&acoustic, &pairs, &whole_trace, &reference);
+    println!(
+        "against the fine reference: the default's decay time is {:.1} % off and its energy \
+         {level_error:.2} dB; 2000 rays to the end: {:.1} % and {whole_level_error:.2} dB",
+        100.0 * decay_error,
+        100.0 * whole_decay_error
+    );
+    assert!(decay_error < 0.1, "decay time {decay_error}");
+    assert!(level_error < 0.75, "energy {level_error} dB");
+}
+
+/// The tail's accuracy and time per response in the timing house, against a fine reference
+/// (40,000 rays followed to the end into a 0.5 m sphere): the default, and 2000 rays followed
+/// to the end into a 0.5 m sphere (pyroomacoustics' setting). Run with `cargo test --release -p
+/// vxn-systems --lib acoustics::tests::tail_accuracy_in_a_house -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn tail_accuracy_in_a_house() {
+    use std::time::Instant;
+
+    let house = test_rooms::TimingHouse::new();
+    let points = house.room_points(3);
+    let pairs: Vec<(Vec3, Vec3)> = (0..16).map(|i| (points[i % 4], points[4 + i])).collect();
+    let reference = fine_tail_config();
+    let whole_trace = AcousticsConfig {
+        ray_count: 2000,
+        ..reference.clone()
+    };
+    for (name, config) in [
+        ("default", AcousticsConfig::default()),
+        ("2000 rays to the end", whole_trace),
+    ] {
+        let start = Instant::now();
+        for &(source, listener) in &pairs {
+            room_impulse_response(&house.acoustic, &config, source, listener);
+        }
+        let each = start.elapsed().as_secs_f64() / pairs.len() as f64;
+        let (decay_error, level_error) = tail_errors(&house.acoustic, &pairs, &config, &reference);
+        println!(
+            "{name}: {:.1} ms per response; decay time {:.1} % off, tail energy {level_error:.2} dB \
+             off",
+            each * 1e3,
+            100.0 * decay_error
+        );
+    }
+}

@@ -61,7 +61,6 @@ mod sensor_noise;
 mod surface_shader;
 #[cfg(test)]
 mod tests;
-mod triangle_bvh;
 mod view_caster;
 mod wgpu_batch;
 mod wgpu_pipelines;

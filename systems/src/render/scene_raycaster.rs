@@ -2,7 +2,7 @@ use glam::Vec3;
 use vxn_components::Scene;
 
 use super::surface_shader::SurfaceShader;
-use super::triangle_bvh::TriangleBvh;
+use crate::triangle_bvh::TriangleBvh;
 
 /// What a ray hit: the triangle (its index in the scene's mesh) and the ray parameter `t` of the
 /// hit point `origin + t · direction` (the distance when the direction is a unit vector).

@@ -9,10 +9,10 @@ use vxn_components::{
 };
 
 use super::camera::ViewCamera;
-use super::triangle_bvh::{Child, EMPTY_CHILD, TriangleBvh};
 use super::view_caster::{NO_TRIANGLE, ViewCaster};
 use super::*;
 use crate::scene::{HouseConfig, generate_house};
+use crate::triangle_bvh::{Child, EMPTY_CHILD, TriangleBvh};
 
 /// A material of one colour.
 fn material(name: &str, albedo: [f32; 3], pattern: Pattern) -> Material {

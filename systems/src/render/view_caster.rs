@@ -1,7 +1,7 @@
 use glam::Vec3;
 
 use super::camera::ViewCamera;
-use super::triangle_bvh::{
+use crate::triangle_bvh::{
     Child, EMPTY_CHILD, MIN_HIT_DISTANCE, NODE_WIDTH, OriginTriangle, TriangleBvh, WideNode,
 };
 

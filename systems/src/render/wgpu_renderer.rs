@@ -12,10 +12,10 @@ use super::render_config::RenderConfig;
 use super::render_error::RenderError;
 use super::sensor_noise::{NoiseStream, add_sensor_noise};
 use super::surface_shader::{ROOM_LIGHT_BASE, ROOM_LIGHT_PEAK, ROOM_LIGHT_RADIUS};
-use super::triangle_bvh::MIN_HIT_DISTANCE;
 use super::wgpu_batch::{Batch, BatchLimits, BatchShape, GpuView};
 use super::wgpu_pipelines::Pipelines;
 use super::wgpu_scenes::GpuScenes;
+use crate::triangle_bvh::MIN_HIT_DISTANCE;
 
 /// The widest and highest atlas texture, texels (less where the adapter allows less).
 const MAX_ATLAS_SIDE: u32 = 4096;

@@ -1,4 +1,10 @@
-use glam::Vec3;
+//! A four-wide bounding-volume hierarchy of triangles for ray casts: the renderer's rays and
+//! frustums and the acoustics' rays share it.
+
+use std::ops::Range;
+
+use glam::{Vec3, Vec4};
+use smallvec::SmallVec;
 use vxn_components::TriangleMesh;
 
 /// Children per node of the flattened hierarchy.
@@ -145,9 +151,16 @@ struct Split {
 impl TriangleBvh {
     /// Builds the hierarchy of a mesh's triangles.
     pub fn build(mesh: &TriangleMesh) -> TriangleBvh {
-        let corners: Vec<[Vec3; 3]> = (0..mesh.triangles.len())
-            .map(|index| mesh.triangle(index))
-            .collect();
+        Self::from_triangles(
+            (0..mesh.triangles.len())
+                .map(|index| mesh.triangle(index))
+                .collect(),
+        )
+    }
+
+    /// Builds the hierarchy of triangles given by their corners; [`Self::mesh_indices`] are
+    /// then indices into `corners`.
+    pub fn from_triangles(corners: Vec<[Vec3; 3]>) -> TriangleBvh {
         let bounds: Vec<Aabb> = corners.iter().map(Aabb::of_triangle).collect();
         let centroids: Vec<Vec3> = bounds
             .iter()
@@ -173,10 +186,46 @@ impl TriangleBvh {
     /// The nearest hit of the ray `origin + t · direction` with `MIN_HIT_DISTANCE < t <
     /// max_t`: its leaf-order triangle and `t`.
     pub fn cast_ray(&self, origin: Vec3, direction: Vec3, max_t: f32) -> Option<(u32, f32)> {
+        self.traverse(origin, direction, MIN_HIT_DISTANCE..max_t, false, |_| false)
+    }
+
+    /// The nearest hit with `t` in `range` (exclusive at both ends) of a triangle `skip` does
+    /// not pass over (by leaf-order index): its leaf-order triangle and `t`.
+    pub fn first_hit(
+        &self,
+        origin: Vec3,
+        direction: Vec3,
+        range: Range<f32>,
+        skip: impl Fn(u32) -> bool,
+    ) -> Option<(u32, f32)> {
+        self.traverse(origin, direction, range, false, skip)
+    }
+
+    /// Whether the ray hits any triangle with `t` in `range` (exclusive at both ends); cheaper
+    /// than [`Self::first_hit`], since it stops at the first hit found.
+    pub fn hits_any(&self, origin: Vec3, direction: Vec3, range: Range<f32>) -> bool {
+        self.traverse(origin, direction, range, true, |_| false)
+            .is_some()
+    }
+
+    /// Visits the nodes a ray enters nearest first (each node's children are tested four at
+    /// once and pushed farthest first), skipping those it enters beyond the nearest hit found so
+    /// far; with `any_hit`, stops at the first hit.
+    fn traverse(
+        &self,
+        origin: Vec3,
+        direction: Vec3,
+        range: Range<f32>,
+        any_hit: bool,
+        skip: impl Fn(u32) -> bool,
+    ) -> Option<(u32, f32)> {
         let inverse = direction.recip();
+        let origin_axes = origin.to_array().map(Vec4::splat);
+        let inverse_axes = inverse.to_array().map(Vec4::splat);
         let mut nearest: Option<(u32, f32)> = None;
-        let mut best_t = max_t;
-        let mut stack: Vec<(u32, f32)> = vec![(0, 0.0)];
+        let mut best_t = range.end;
+        let mut stack: SmallVec<[(u32, f32); 64]> = SmallVec::new();
+        stack.push((0, 0.0));
         while let Some((code, entry)) = stack.pop() {
             if entry >= best_t {
                 continue;
@@ -185,36 +234,50 @@ impl TriangleBvh {
                 Child::Empty => {}
                 Child::Node(index) => {
                     let node = &self.nodes[index as usize];
+                    let mut near = Vec4::ZERO;
+                    let mut far = Vec4::splat(best_t);
+                    for axis in 0..3 {
+                        let low = (Vec4::from_array(node.min[axis]) - origin_axes[axis])
+                            * inverse_axes[axis];
+                        let high = (Vec4::from_array(node.max[axis]) - origin_axes[axis])
+                            * inverse_axes[axis];
+                        near = near.max(low.min(high));
+                        far = far.min(low.max(high));
+                    }
+                    let entered = near.cmple(far).bitmask();
+                    // Pushed farthest first (by insertion), so that the nearest child is visited
+                    // next.
+                    let first_pushed = stack.len();
                     for child in 0..NODE_WIDTH {
-                        if node.children[child] == EMPTY_CHILD {
-                            continue;
-                        }
-                        let mut near = 0.0f32;
-                        let mut far = best_t;
-                        for axis in 0..3 {
-                            let low = (node.min[axis][child] - origin[axis]) * inverse[axis];
-                            let high = (node.max[axis][child] - origin[axis]) * inverse[axis];
-                            near = near.max(low.min(high));
-                            far = far.min(low.max(high));
-                        }
-                        if near <= far {
-                            stack.push((node.children[child], near));
+                        if entered & (1 << child) != 0 && node.children[child] != EMPTY_CHILD {
+                            stack.push((node.children[child], near[child]));
+                            let mut slot = stack.len() - 1;
+                            while slot > first_pushed && stack[slot - 1].1 < stack[slot].1 {
+                                stack.swap(slot - 1, slot);
+                                slot -= 1;
+                            }
                         }
                     }
                 }
                 Child::Leaf { first, count } => {
                     for triangle in first..first + count {
+                        if skip(triangle) {
+                            continue;
+                        }
                         let Some(cone) =
                             OriginTriangle::new(&self.triangles[triangle as usize], origin)
                         else {
                             continue;
                         };
                         if let Some(t) = cone.hit(direction)
-                            && t > MIN_HIT_DISTANCE
+                            && t > range.start
                             && t < best_t
                         {
                             best_t = t;
                             nearest = Some((triangle, t));
+                            if any_hit {
+                                return nearest;
+                            }
                         }
                     }
                 }
