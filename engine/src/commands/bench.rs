@@ -7,7 +7,8 @@ use serde::Serialize;
 
 use super::peak_rss_bytes;
 use vxn_systems::acoustics::{
-    AudioObservations, AudioWorld, ListenerState, room_impulse_response, room_impulse_responses,
+    AudioObservations, AudioWorld, ListenerState, render_mono, room_impulse_response,
+    room_impulse_responses,
 };
 use vxn_systems::render::VisualObservations;
 
@@ -67,7 +68,8 @@ pub struct InferenceBenchReport {
 #[derive(Debug, Serialize)]
 pub struct AudioBenchReport {
     /// Full hybrid responses (image sources, ray-traced tail) of one source–listener pair each,
-    /// computed one after another for pairs of the bench's episodes in a furnished house.
+    /// computed and rendered to a sampled mono impulse response, one after another, for pairs
+    /// of the bench's episodes in a furnished house.
     pub rirs_per_s: f64,
     /// Responses per second when the listeners of a block of the listening grid share their
     /// source's rays, as observations compute them.
@@ -257,12 +259,13 @@ fn measure_responses(engine: &Engine) -> (f64, f64) {
     let grid = audio.observer().grid();
     let started = Instant::now();
     for listener in &listeners {
-        std::hint::black_box(room_impulse_response(
+        let response = room_impulse_response(
             &audio.scenes()[listener.scene],
             config,
             listener.source,
             grid.ear(listener.position),
-        ));
+        );
+        std::hint::black_box(render_mono(&response, config));
     }
     let rirs_per_s = listeners.len() as f64 / started.elapsed().as_secs_f64().max(1e-9);
     let started = Instant::now();

@@ -1,9 +1,10 @@
 //! Rendering a [`RoomResponse`] into sampled impulse responses, mono or binaural.
 
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
+use rayon::prelude::*;
 use realfft::num_complex::Complex;
 use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 use serde::{Deserialize, Serialize};
@@ -176,14 +177,44 @@ pub(crate) fn lanczos(x: f32, a: f32) -> f32 {
     }
 }
 
+/// The FFTs and band filters of one FFT length and sample rate, which take longer to prepare
+/// than a response takes to render.
+struct RenderingPlan {
+    bank: OctaveFilterBank,
+    forward: Arc<dyn RealToComplex<f32>>,
+    inverse: Arc<dyn ComplexToReal<f32>>,
+}
+
+impl RenderingPlan {
+    /// The plan for `fft_length` at `sample_rate`, prepared once per process.
+    fn shared(fft_length: usize, sample_rate: u32) -> Arc<RenderingPlan> {
+        static PLANS: Mutex<Vec<(usize, u32, Arc<RenderingPlan>)>> = Mutex::new(Vec::new());
+        let mut plans = PLANS
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
+        if let Some((_, _, plan)) = plans
+            .iter()
+            .find(|(length, rate, _)| (*length, *rate) == (fft_length, sample_rate))
+        {
+            return plan.clone();
+        }
+        let mut planner = RealFftPlanner::new();
+        let plan = Arc::new(RenderingPlan {
+            bank: OctaveFilterBank::new(fft_length, sample_rate),
+            forward: planner.plan_fft_forward(fft_length),
+            inverse: planner.plan_fft_inverse(fft_length),
+        });
+        plans.push((fft_length, sample_rate, plan.clone()));
+        plan
+    }
+}
+
 /// Renders channels of one response.
 struct ChannelRenderer<'a> {
     response: &'a RoomResponse,
     sample_rate: u32,
     sample_count: usize,
-    bank: OctaveFilterBank,
-    forward: Arc<dyn RealToComplex<f32>>,
-    inverse: Arc<dyn ComplexToReal<f32>>,
+    plan: Arc<RenderingPlan>,
     seed: u64,
 }
 
@@ -192,15 +223,11 @@ impl<'a> ChannelRenderer<'a> {
         let sample_rate = config.sample_rate;
         let sample_count = (response.duration_seconds * sample_rate as f32).round() as usize;
         let padding = (FILTER_PADDING_SECONDS * sample_rate as f32).ceil() as usize;
-        let fft_length = fast_fft_length(sample_count + padding);
-        let mut planner = RealFftPlanner::new();
         Self {
             response,
             sample_rate,
             sample_count,
-            bank: OctaveFilterBank::new(fft_length, sample_rate),
-            forward: planner.plan_fft_forward(fft_length),
-            inverse: planner.plan_fft_inverse(fft_length),
+            plan: RenderingPlan::shared(fast_fft_length(sample_count + padding), sample_rate),
             seed: config.seed,
         }
     }
@@ -227,16 +254,13 @@ impl<'a> ChannelRenderer<'a> {
         let sample_rate = self.sample_rate as f32;
         let tail = &self.response.tail;
         let samples_per_bin = tail.bin_seconds * sample_rate;
-        let noise_power = self.bank.noise_power();
+        let noise_power = self.plan.bank.noise_power();
         let tail_energy = tail.total_energy();
-        let mut signal = self.forward.make_input_vec();
-        let mut spectrum = self.forward.make_output_vec();
-        let mut mixed = self.forward.make_output_vec();
-        for band in 0..BAND_COUNT {
-            if tail_energy[band] <= 0.0 {
-                continue;
-            }
-            signal.fill(0.0);
+        let bands: Vec<usize> = (0..BAND_COUNT)
+            .filter(|&band| tail_energy[band] > 0.0)
+            .collect();
+        let mut mixed = self.plan.forward.make_output_vec();
+        self.add_filtered_bands(&bands, &mut mixed, |band, signal| {
             // Uniform noise on [−√3, √3) has unit power; the band filter keeps
             // `noise_power[band]` of it, which the scale makes up for.
             let scale = 1.0 / (samples_per_bin * noise_power[band]).sqrt();
@@ -253,51 +277,69 @@ impl<'a> ChannelRenderer<'a> {
                 let noise = (2.0 * rng.random::<f32>() - 1.0) * 3f32.sqrt();
                 *sample = noise * (energy[band]).sqrt() * scale;
             }
-            self.add_band(band, &mut signal, &mut spectrum, &mut mixed);
-        }
+        });
         mixed
     }
 
-    /// Adds band `band` of `signal` (its buffer is overwritten) to `mixed`.
-    fn add_band(
+    /// Adds to `mixed`, in band order, the spectrum of the signal `fill` writes (into a zeroed
+    /// buffer) for each of `bands`, through that band's filter; the bands are computed in
+    /// parallel.
+    fn add_filtered_bands(
         &self,
-        band: usize,
-        signal: &mut [f32],
-        spectrum: &mut [Complex<f32>],
+        bands: &[usize],
         mixed: &mut [Complex<f32>],
+        fill: impl Fn(usize, &mut [f32]) + Sync,
     ) {
-        self.forward
-            .process(signal, spectrum)
-            .expect("the buffers have the FFT's lengths");
-        for ((mixed, value), gains) in mixed.iter_mut().zip(&*spectrum).zip(self.bank.bin_gains()) {
-            *mixed += value * gains[band];
+        let spectra: Vec<Vec<Complex<f32>>> = bands
+            .par_iter()
+            .map(|&band| {
+                let mut signal = self.plan.forward.make_input_vec();
+                fill(band, &mut signal);
+                let mut spectrum = self.plan.forward.make_output_vec();
+                self.plan
+                    .forward
+                    .process(&mut signal, &mut spectrum)
+                    .expect("the buffers have the FFT's lengths");
+                spectrum
+            })
+            .collect();
+        for (&band, spectrum) in bands.iter().zip(&spectra) {
+            for ((mixed, value), gains) in mixed
+                .iter_mut()
+                .zip(spectrum)
+                .zip(self.plan.bank.bin_gains())
+            {
+                *mixed += value * gains[band];
+            }
         }
     }
 
     /// One channel: `arrivals` over the band-filtered tail spectrum `tail`.
     fn render(&self, arrivals: &[ChannelArrival], tail: &[Complex<f32>]) -> Vec<f32> {
-        let fft_length = self.forward.len();
-        let mut signal = self.forward.make_input_vec();
-        let mut spectrum = self.forward.make_output_vec();
+        let fft_length = self.plan.forward.len();
         let mut mixed = tail.to_vec();
-        let bands = if arrivals.is_empty() { 0 } else { BAND_COUNT };
-        for band in 0..bands {
-            signal.fill(0.0);
+        let bands: Vec<usize> = if arrivals.is_empty() {
+            Vec::new()
+        } else {
+            (0..BAND_COUNT).collect()
+        };
+        self.add_filtered_bands(&bands, &mut mixed, |band, signal| {
             for arrival in arrivals {
                 let amplitude = arrival.amplitude[band];
                 for (sample, tap) in signal[arrival.first_sample..].iter_mut().zip(&arrival.taps) {
                     *sample += amplitude * tap;
                 }
             }
-            self.add_band(band, &mut signal, &mut spectrum, &mut mixed);
-        }
+        });
+        let mut signal = self.plan.forward.make_input_vec();
         // A real signal's spectrum is real at 0 Hz and at the Nyquist frequency; rounding
         // must not leave it otherwise.
         mixed[0].im = 0.0;
         if fft_length.is_multiple_of(2) {
             mixed[fft_length / 2].im = 0.0;
         }
-        self.inverse
+        self.plan
+            .inverse
             .process(&mut mixed, &mut signal)
             .expect("the buffers have the FFT's lengths and a real signal's spectrum");
         signal.truncate(self.sample_count);

@@ -14,9 +14,10 @@ use super::{AcousticScene, AcousticsConfig, BAND_COUNT, BandValues, EnergyEnvelo
 /// do not depend on how rayon schedules the tasks.
 const RAYS_PER_TASK: u32 = 16;
 
-/// Tasks run in parallel at a time; their partial envelopes are then added up in task order.
-/// This bounds the memory of the partial envelopes for many listeners.
-const TASKS_PER_WAVE: u32 = 16;
+/// Tasks run in parallel at a time (a wave) hold partial envelopes of at most this many bytes
+/// together; their partial envelopes are then added up in task order. This bounds the memory of
+/// the partial envelopes for many listeners.
+const WAVE_BYTES: usize = 64 << 20;
 
 /// Directions along which the visible part of the listener sphere is measured.
 const VOLUME_DIRECTIONS: u32 = 256;
@@ -47,8 +48,10 @@ pub(crate) fn late_tails(
     if config.ray_count > 0 && scene.triangle_count() > 0 && !listeners.is_empty() {
         let tracer = RayTracer::new(scene, config, source, listeners, bin_count);
         let task_count = config.ray_count.div_ceil(RAYS_PER_TASK);
-        for wave in (0..task_count).step_by(TASKS_PER_WAVE as usize) {
-            let partial_envelopes: Vec<Vec<BandValues>> = (wave..(wave + TASKS_PER_WAVE)
+        let tasks_per_wave =
+            (WAVE_BYTES / (band_energy.len() * size_of::<BandValues>())).max(2) as u32;
+        for wave in (0..task_count).step_by(tasks_per_wave as usize) {
+            let partial_envelopes: Vec<Vec<BandValues>> = (wave..(wave + tasks_per_wave)
                 .min(task_count))
                 .into_par_iter()
                 .map(|task| {

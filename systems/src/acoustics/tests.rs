@@ -572,6 +572,7 @@ fn hybrid_response_timing() {
         start.elapsed().as_secs_f64() / (sources.len() * 8) as f64
     };
     let single = time_each(&config);
+
     let early_only = time_each(&AcousticsConfig {
         ray_count: 0,
         ..config.clone()
@@ -640,11 +641,21 @@ fn hybrid_response_timing() {
         );
     }
     let response = room_impulse_response(acoustic, &config, points[0], points[1]);
-    let start = Instant::now();
-    render_binaural(&response, 0.3, &config);
+    let time_rendering = |render: &dyn Fn()| {
+        let start = Instant::now();
+        for _ in 0..16 {
+            render();
+        }
+        start.elapsed().as_secs_f64() * 1e3 / 16.0
+    };
     println!(
-        "binaural rendering: {:.2} ms",
-        start.elapsed().as_secs_f64() * 1e3
+        "rendering a response: mono {:.2} ms, binaural {:.2} ms",
+        time_rendering(&|| {
+            render_mono(&response, &config);
+        }),
+        time_rendering(&|| {
+            render_binaural(&response, 0.3, &config);
+        }),
     );
 }
 
