@@ -92,22 +92,28 @@ fn bad_scenarios_fail_with_the_place_named_and_leave_outputs_intact() {
         );
         assert!(!stderr.contains("panicked"), "{stderr}");
     }
-    // A sound file that is not a WAV is named, with the scenario key that points to it.
-    let not_a_wav = directory.path().join("chair.wav");
-    std::fs::write(&not_a_wav, "not a wav").unwrap();
-    let text = format!(
-        "name = \"x\"\n[world]\ntrain_scenes = 1\nval_unseen_scenes = 1\n[audio.sounds]\nchair = {:?}\n",
-        not_a_wav.display().to_string()
-    );
-    let path = write_scenario(directory.path(), "wav.toml", &text);
-    let result = vxn_engine(&["run", &path, "--output", output.to_str().unwrap()], "2");
-    let stderr = String::from_utf8_lossy(&result.stderr);
-    assert_eq!(result.status.code(), Some(1), "{stderr}");
-    assert!(
-        stderr.contains("audio.sounds") && stderr.contains(&not_a_wav.display().to_string()),
-        "{stderr}"
-    );
-    assert!(!stderr.contains("panicked"), "{stderr}");
+    // A sound file that is not a WAV and an HRTF file that is not SOFA are named, with the
+    // scenario key that points to them.
+    for (file, table, key) in [
+        ("chair.wav", "[audio.sounds]\nchair", "audio.sounds"),
+        ("head.sofa", "[audio]\nhrtf", "audio.hrtf"),
+    ] {
+        let bad_file = directory.path().join(file);
+        std::fs::write(&bad_file, "neither a wav nor a sofa file").unwrap();
+        let text = format!(
+            "name = \"x\"\n[world]\ntrain_scenes = 1\nval_unseen_scenes = 1\n{table} = {:?}\n",
+            bad_file.display().to_string()
+        );
+        let path = write_scenario(directory.path(), "bad_file.toml", &text);
+        let result = vxn_engine(&["run", &path, "--output", output.to_str().unwrap()], "2");
+        let stderr = String::from_utf8_lossy(&result.stderr);
+        assert_eq!(result.status.code(), Some(1), "{stderr}");
+        assert!(
+            stderr.contains(key) && stderr.contains(&bad_file.display().to_string()),
+            "{stderr}"
+        );
+        assert!(!stderr.contains("panicked"), "{stderr}");
+    }
     let missing = directory.path().join("missing.toml").display().to_string();
     let result = vxn_engine(&["run", &missing], "2");
     assert_eq!(result.status.code(), Some(1));

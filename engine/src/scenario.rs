@@ -499,11 +499,15 @@ mod tests {
         let text = std::fs::read_to_string(path).unwrap();
         let start = text.find("# [audio]").unwrap();
         let block = &text[start..start + text[start..].find("\n\n").unwrap()];
-        // The example sound file is not a default.
+        // The example sound and HRTF files are not defaults.
         let uncommented: Vec<&str> = block
             .lines()
             .map(|line| line.strip_prefix("# ").unwrap_or(line))
-            .filter(|line| !line.starts_with("[audio.sounds]") && !line.starts_with("chair"))
+            .filter(|line| {
+                !["[audio.sounds]", "chair", "hrtf"]
+                    .iter()
+                    .any(|example| line.starts_with(example))
+            })
             .collect();
         let scenario = parse(&format!("name = \"x\"\n{}\n", uncommented.join("\n"))).unwrap();
         assert_eq!(scenario.audio, Some(AudioConfig::default()));

@@ -187,7 +187,12 @@ pub fn audio(path: &Path, output: &Path, per_task: u32) -> anyhow::Result<()> {
         first.source,
         ear,
     );
-    let binaural = render_binaural(&response, first.yaw, &config.acoustics);
+    let binaural = render_binaural(
+        &response,
+        first.yaw,
+        &config.acoustics,
+        audio.observer().head(),
+    );
     let peak = binaural
         .left
         .iter()
@@ -306,7 +311,7 @@ fn first_arrival_cues(
         listener.source,
         ear,
     );
-    let binaural = render_binaural(&response, listener.yaw, acoustics);
+    let binaural = render_binaural(&response, listener.yaw, acoustics, audio.observer().head());
     let rate = acoustics.sample_rate as f32;
     let peak = binaural
         .left
@@ -323,19 +328,23 @@ fn first_arrival_cues(
     let window = onset.saturating_sub(before)..(onset + (0.005 * rate) as usize);
     let part = |signal: &[f32]| signal[window.start..window.end.min(signal.len())].to_vec();
     let (left, right) = (part(&binaural.left), part(&binaural.right));
-    // Each ear's direct sound begins where it first reaches a quarter of its largest sample
-    // within a head's delay of the onset.
-    let head_delay = (0.001 * rate) as usize;
-    let peak_time = |signal: &[f32]| {
-        let near_onset =
-            &signal[onset.saturating_sub(head_delay)..(onset + head_delay).min(signal.len())];
-        let largest = near_onset.iter().fold(0.0f32, |a, b| a.max(b.abs()));
-        near_onset
+    // The lead is the lag, within a head's delay, that best aligns the two ears over the direct
+    // sound: from a millisecond before the onset to a head's delay and a half after it.
+    let head_delay = (0.001 * rate) as isize;
+    let direct = ..(before + 3 * head_delay as usize / 2).min(left.len());
+    let correlation = |lag: isize| -> f32 {
+        left[direct]
             .iter()
-            .position(|sample| sample.abs() >= 0.25 * largest)
-            .unwrap_or(0) as f32
+            .enumerate()
+            .filter_map(|(index, sample)| {
+                let other = right.get(usize::try_from(index as isize + lag).ok()?)?;
+                Some(sample * other)
+            })
+            .sum()
     };
-    let left_lead = peak_time(&binaural.right) - peak_time(&binaural.left);
+    let left_lead = (-head_delay..=head_delay)
+        .max_by(|&a, &b| correlation(a).total_cmp(&correlation(b)))
+        .unwrap_or(0) as f32;
     (
         level_difference_db(&BinauralResponse { left, right }),
         left_lead / rate * 1000.0,

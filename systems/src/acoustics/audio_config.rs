@@ -6,7 +6,10 @@ use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
-use super::{AcousticsConfig, ListeningConfig, SoundBank, SoundError};
+use super::{
+    AcousticsConfig, HeadModel, HrtfError, ListeningConfig, MeasuredHead, SoundBank, SoundError,
+    SphericalHead,
+};
 
 /// The background setting that plays each episode's sounding object's own category sound.
 pub const OBJECT_BACKGROUND: &str = "object";
@@ -29,6 +32,10 @@ pub struct AudioConfig {
     /// Sounds read from WAV files instead of being synthesised, by name (an object category such
     /// as `"chair"`, or a background): the file must be sampled at `acoustics.sample_rate`.
     pub sounds: BTreeMap<String, PathBuf>,
+    /// A SOFA file of head-related impulse responses the listeners hear through (for example
+    /// the MIT KEMAR set Debian's `libmysofa1` installs as
+    /// `/usr/share/libmysofa/MIT_KEMAR_normal_pinna.sofa`); absent: the spherical head.
+    pub hrtf: Option<PathBuf>,
 }
 
 impl Default for AudioConfig {
@@ -38,6 +45,7 @@ impl Default for AudioConfig {
             listening: ListeningConfig::default(),
             background: OBJECT_BACKGROUND.to_owned(),
             sounds: BTreeMap::new(),
+            hrtf: None,
         }
     }
 }
@@ -66,6 +74,18 @@ impl AudioConfig {
         let bank = SoundBank::synthesized(self.acoustics.sample_rate)
             .map_err(|error| ("acoustics.sample_rate".to_owned(), error.to_string()))?;
         self.background_in(&bank).map(|_| ())
+    }
+
+    /// The head the listeners hear through: [`Self::hrtf`]'s measured responses at the
+    /// acoustics' sample rate, or the spherical head.
+    pub fn head_model(&self) -> Result<HeadModel, HrtfError> {
+        Ok(match &self.hrtf {
+            Some(path) => HeadModel::Measured(Box::new(MeasuredHead::open(
+                path,
+                self.acoustics.sample_rate,
+            )?)),
+            None => HeadModel::Spherical(SphericalHead::new(self.acoustics.speed_of_sound)),
+        })
     }
 
     /// The sound bank: every sound synthesised at the sample rate, with the configured WAV files

@@ -10,9 +10,10 @@ use vxn_components::{ObjectInstance, SUB_VIEW_COUNT, SUB_VIEW_SPACING_RADIANS};
 
 use super::observation_cache::{ObservationCache, ResponseKey, SpectrogramKey};
 use super::{
-    AcousticScene, AcousticsConfig, BinauralResponse, CellBlend, GridPoint, InterpolationMode,
-    ListeningConfig, ListeningGrid, ListeningScratch, SoundBank, TimeAlignment, interpolate_cell,
-    render_binaural_directions, room_impulse_response, room_impulse_responses,
+    AcousticScene, AcousticsConfig, BinauralResponse, CellBlend, GridPoint, HeadModel,
+    InterpolationMode, ListeningConfig, ListeningGrid, ListeningScratch, SoundBank, SphericalHead,
+    TimeAlignment, interpolate_cell, render_binaural_directions, room_impulse_response,
+    room_impulse_responses,
 };
 
 /// How far above the top of a sounding object's bounding box its sound is emitted, metres.
@@ -91,11 +92,13 @@ pub struct AudioObserver {
     listening: ListeningConfig,
     grid: ListeningGrid,
     alignment: TimeAlignment,
+    head: HeadModel,
     cache: ObservationCache,
 }
 
 impl AudioObserver {
-    /// An observer with an empty cache; on invalid settings, the key and what was expected.
+    /// An observer with an empty cache that hears through a [`SphericalHead`]; on invalid
+    /// settings, the key and what was expected.
     pub fn new(
         acoustics: AcousticsConfig,
         listening: ListeningConfig,
@@ -117,10 +120,21 @@ impl AudioObserver {
                 height: listening.listener_height,
             },
             alignment,
+            head: HeadModel::Spherical(SphericalHead::new(acoustics.speed_of_sound)),
             cache: ObservationCache::new(usize::try_from(bound).unwrap_or(usize::MAX)),
             acoustics,
             listening,
         })
+    }
+
+    /// The observer hearing through `head` instead.
+    pub fn with_head(self, head: HeadModel) -> Self {
+        Self { head, ..self }
+    }
+
+    /// The head the observer hears through.
+    pub fn head(&self) -> &HeadModel {
+        &self.head
     }
 
     /// How observations are interpolated.
@@ -253,8 +267,12 @@ impl AudioObserver {
             listener.source,
             self.grid.ear(listener.position),
         );
-        let responses =
-            render_binaural_directions(&response, &sub_view_yaws(listener.yaw), &self.acoustics);
+        let responses = render_binaural_directions(
+            &response,
+            &sub_view_yaws(listener.yaw),
+            &self.acoustics,
+            &self.head,
+        );
         let mut scratch = self.listening_scratch();
         self.set_source(sounds, listener.sound, listener.step, &mut scratch.0);
         self.write_observation(&responses, &mut scratch.0, out);
@@ -440,7 +458,8 @@ impl AudioObserver {
                 |scratch, ((response_key, heading), windows)| {
                     let response = self.cache.response(response_key).expect("ensured");
                     let yaws = sub_view_yaws(self.heading_yaw(*heading));
-                    let responses = render_binaural_directions(response, &yaws, &self.acoustics);
+                    let responses =
+                        render_binaural_directions(response, &yaws, &self.acoustics, &self.head);
                     windows
                         .iter()
                         .map(|&(sound, segment)| {
@@ -512,7 +531,7 @@ impl AudioObserver {
                 (weight > 0.0).then(|| {
                     let key = ResponseKey::new(listener.scene, listener.source, point);
                     let response = self.cache.response(&key).expect("ensured");
-                    render_binaural_directions(response, &yaws, &self.acoustics)
+                    render_binaural_directions(response, &yaws, &self.acoustics, &self.head)
                 })
             })
             .collect();

@@ -10,8 +10,7 @@ use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 use serde::{Deserialize, Serialize};
 
 use super::band_filters::OctaveFilterBank;
-use super::spherical_head::OnePoleFilter;
-use super::{AcousticsConfig, BAND_COUNT, BandValues, RoomResponse, SphericalHead};
+use super::{AcousticsConfig, BAND_COUNT, BandValues, HeadModel, RoomResponse};
 
 /// Silence added after the response before filtering, so that the band filters' ringing (they
 /// are zero-phase, so they ring both before and after each arrival) does not wrap around onto
@@ -45,28 +44,24 @@ pub fn render_mono(response: &RoomResponse, config: &AcousticsConfig) -> Vec<f32
     let arrivals: Vec<ChannelArrival> = response
         .arrivals
         .iter()
-        .filter_map(|arrival| {
-            renderer.arrival(
-                arrival.time_seconds,
-                arrival.amplitude,
-                OnePoleFilter::IDENTITY,
-            )
-        })
+        .filter_map(|arrival| renderer.arrival(arrival.time_seconds, arrival.amplitude, &[1.0]))
         .collect();
     renderer.render(&arrivals, &renderer.tail_spectrum(MONO_STREAM))
 }
 
-/// The response as heard by the two ears of a [`SphericalHead`] facing `listener_yaw` (yaw 0
-/// faces −z, positive yaw turns left), rendered like [`render_mono`] with, per arrival and ear,
-/// Woodworth's delay for the arrival's direction and Brown & Duda's head-shadow filter. The
-/// diffuse tail reaches both ears with the same energy envelope but from independent noise, so
-/// the ears hear it decorrelated.
+/// The response as heard by the two ears of `head` facing `listener_yaw` (yaw 0 faces −z,
+/// positive yaw turns left), rendered like [`render_mono`] with, per arrival and ear, the head's
+/// delay and filter for the arrival's direction ([`HeadModel::ear_responses`]: for the
+/// spherical head, Woodworth's delay and Brown & Duda's head shadow). The diffuse tail reaches
+/// both ears with the same energy envelope but from independent noise, so the ears hear it
+/// decorrelated.
 pub fn render_binaural(
     response: &RoomResponse,
     listener_yaw: f32,
     config: &AcousticsConfig,
+    head: &HeadModel,
 ) -> BinauralResponse {
-    let mut responses = render_binaural_directions(response, &[listener_yaw], config);
+    let mut responses = render_binaural_directions(response, &[listener_yaw], config, head);
     responses.pop().expect("one response per yaw")
 }
 
@@ -76,28 +71,25 @@ pub fn render_binaural_directions(
     response: &RoomResponse,
     listener_yaws: &[f32],
     config: &AcousticsConfig,
+    head: &HeadModel,
 ) -> Vec<BinauralResponse> {
-    let head = SphericalHead::new(config.speed_of_sound);
     let renderer = ChannelRenderer::new(response, config);
     let tails = [LEFT_STREAM, RIGHT_STREAM].map(|stream| renderer.tail_spectrum(stream));
     listener_yaws
         .iter()
         .map(|&yaw| {
-            let ear_axes = SphericalHead::ear_axes(yaw);
-            let [left, right] = [0, 1].map(|ear| {
-                let arrivals: Vec<ChannelArrival> = response
-                    .arrivals
-                    .iter()
-                    .filter_map(|arrival| {
-                        renderer.arrival(
-                            arrival.time_seconds + head.ear_delays(arrival.direction, yaw)[ear],
-                            arrival.amplitude,
-                            head.head_shadow(arrival.direction, ear_axes[ear], config.sample_rate),
-                        )
-                    })
-                    .collect();
-                renderer.render(&arrivals, &tails[ear])
-            });
+            let mut ears: [Vec<ChannelArrival>; 2] = Default::default();
+            for arrival in &response.arrivals {
+                let responses = head.ear_responses(arrival.direction, yaw, config.sample_rate);
+                for (arrivals, ear) in ears.iter_mut().zip(responses) {
+                    arrivals.extend(renderer.arrival(
+                        arrival.time_seconds + ear.delay_seconds,
+                        arrival.amplitude,
+                        &ear.taps,
+                    ));
+                }
+            }
+            let [left, right] = [0, 1].map(|ear| renderer.render(&ears[ear], &tails[ear]));
             BinauralResponse { left, right }
         })
         .collect()
@@ -107,7 +99,7 @@ pub fn render_binaural_directions(
 const FRACTIONAL_DELAY_HALF_TAPS: usize = 8;
 
 /// An arrival as one channel receives it: its band amplitudes and, from `first_sample` on, its
-/// impulse response (the channel's filter, delayed to the arrival's exact time).
+/// impulse response (the channel's filter taps, delayed to the arrival's exact time).
 struct ChannelArrival {
     amplitude: BandValues,
     first_sample: usize,
@@ -115,7 +107,8 @@ struct ChannelArrival {
 }
 
 impl ChannelArrival {
-    /// The arrival at `time_seconds` through `filter` in a channel at `sample_rate`, or `None`
+    /// The arrival at `time_seconds` through the filter of impulse response `filter_taps` (at
+    /// least one) in a channel at `sample_rate`, or `None`
     /// when it arrives after the last of `sample_count` samples. Arrivals fall between samples:
     /// a Lanczos-windowed sinc kernel (`a` = [`FRACTIONAL_DELAY_HALF_TAPS`], its taps scaled to
     /// sum to one) delays them by the fraction, so that a response changes continuously as
@@ -124,7 +117,7 @@ impl ChannelArrival {
     fn new(
         time_seconds: f32,
         amplitude: BandValues,
-        filter: OnePoleFilter,
+        filter_taps: &[f32],
         sample_rate: u32,
         sample_count: usize,
     ) -> Option<Self> {
@@ -142,10 +135,9 @@ impl ChannelArrival {
         for tap in &mut kernel {
             *tap /= sum;
         }
-        let filter_taps: Vec<f32> = filter.impulse_response().collect();
         let mut taps = vec![0.0; kernel.len() + filter_taps.len() - 1];
         for (offset, kernel_tap) in kernel.iter().enumerate() {
-            for (tap, filter_tap) in taps[offset..].iter_mut().zip(&filter_taps) {
+            for (tap, filter_tap) in taps[offset..].iter_mut().zip(filter_taps) {
                 *tap += kernel_tap * filter_tap;
             }
         }
@@ -237,12 +229,12 @@ impl<'a> ChannelRenderer<'a> {
         &self,
         time_seconds: f32,
         amplitude: BandValues,
-        filter: OnePoleFilter,
+        filter_taps: &[f32],
     ) -> Option<ChannelArrival> {
         ChannelArrival::new(
             time_seconds,
             amplitude,
-            filter,
+            filter_taps,
             self.sample_rate,
             self.sample_count,
         )

@@ -488,7 +488,12 @@ fn observation_timing() {
     let yaws: Vec<f32> = (0..12)
         .map(|k| k as f32 * SUB_VIEW_SPACING_RADIANS)
         .collect();
-    let responses = render_binaural_directions(&response, &yaws, &AcousticsConfig::default());
+    let responses = render_binaural_directions(
+        &response,
+        &yaws,
+        &AcousticsConfig::default(),
+        &HeadModel::Spherical(SphericalHead::new(343.0)),
+    );
     let mut scratch = ListeningScratch::new(&SpectrogramConfig::default(), 16_000);
     let mut window = vec![0.0; scratch.window()];
     sounds.sound(0).unwrap().write_segment(0, &mut window);

@@ -15,7 +15,8 @@
 //! a fraction of 64 single responses.
 //! [`render_mono`], [`render_binaural`] and [`render_binaural_directions`] turn a
 //! [`RoomResponse`] into sampled impulse responses (arrivals at their exact, fractional times;
-//! a [`SphericalHead`] for the two ears).
+//! for the two ears a [`HeadModel`]: the [`SphericalHead`], or a [`MeasuredHead`]'s
+//! head-related impulse responses from a SOFA file).
 //!
 //! # Sounds and spectrograms
 //!
@@ -70,6 +71,7 @@ mod acoustics_config;
 mod audio_config;
 mod audio_observer;
 mod band_filters;
+mod head_model;
 mod image_sources;
 mod impulse_rendering;
 mod listening_config;
@@ -96,6 +98,7 @@ pub use acoustics_config::{AIR_ATTENUATION_DB_PER_METRE, AcousticsConfig, MAX_IM
 pub use audio_config::{AudioConfig, BackgroundSound, OBJECT_BACKGROUND, SILENT_BACKGROUND};
 pub use audio_observer::{AudioObserver, ListenerState, ObservationError, emitter_position};
 pub use band_filters::{BAND_COUNT, BandValues, octave_band_gains};
+pub use head_model::{EarResponse, HeadModel, HrtfError, MeasuredHead};
 pub use impulse_rendering::{
     BinauralResponse, render_binaural, render_binaural_directions, render_mono,
 };

@@ -29,6 +29,8 @@ pub enum AudioSetupError {
     Config { key: String, message: String },
     #[error("audio.sounds: {0}")]
     Sounds(#[from] super::SoundError),
+    #[error("audio.hrtf: {0}")]
+    Hrtf(#[from] super::HrtfError),
     #[error("scene {scene}: {source}")]
     Scene {
         scene: String,
@@ -38,14 +40,15 @@ pub enum AudioSetupError {
 
 impl AudioWorld {
     /// The acoustic scenes of `scenes` (built in parallel), the sound bank with `config`'s WAV
-    /// files, and an observer with an empty cache.
+    /// files, and an observer with an empty cache hearing through `config`'s head.
     pub fn new(config: &AudioConfig, scenes: &SceneLibrary) -> Result<Self, AudioSetupError> {
         let to_setup_error = |(key, message)| AudioSetupError::Config { key, message };
         config.validate().map_err(to_setup_error)?;
         let sounds = config.sound_bank()?;
         let background = config.background_in(&sounds).map_err(to_setup_error)?;
         let observer = AudioObserver::new(config.acoustics.clone(), config.listening.clone())
-            .map_err(to_setup_error)?;
+            .map_err(to_setup_error)?
+            .with_head(config.head_model()?);
         let scenes = scenes
             .scenes
             .par_iter()

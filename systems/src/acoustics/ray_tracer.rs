@@ -114,22 +114,41 @@ fn extend_along_the_decay(
         };
         let (heard, carried) = (band_sum(envelope), band_sum(in_flight));
         let (slope, intercept) = if points.len() >= 2 && carried > 0.0 {
-            let count = points.len() as f64;
-            let mean_bin = points.iter().map(|p| p.0).sum::<f64>() / count;
-            let mean_log = points.iter().map(|p| p.1).sum::<f64>() / count;
-            let covariance: f64 = points
-                .iter()
-                .map(|p| (p.0 - mean_bin) * (p.1 - mean_log))
-                .sum();
-            let variance: f64 = points.iter().map(|p| (p.0 - mean_bin).powi(2)).sum();
+            let line = LeastSquaresLine::through(&points);
             // Energy in flight never grows; a flat line is a room that does not absorb.
-            let slope = (covariance / variance).min(0.0);
-            (slope, mean_log - slope * mean_bin + (heard / carried).ln())
+            let slope = line.slope.min(0.0);
+            (
+                slope,
+                line.mean_y - slope * line.mean_x + (heard / carried).ln(),
+            )
         } else {
             (0.0, f64::NEG_INFINITY)
         };
         for (bin, energy) in envelope.iter_mut().enumerate().skip(traced_bins) {
             energy[band] = (intercept + slope * bin as f64).exp() as f32;
+        }
+    }
+}
+
+/// The least-squares line through a set of points: its slope, through their centroid.
+pub(crate) struct LeastSquaresLine {
+    pub slope: f64,
+    pub mean_x: f64,
+    pub mean_y: f64,
+}
+
+impl LeastSquaresLine {
+    /// The line through `points` (at least two, with different `x`).
+    pub fn through(points: &[(f64, f64)]) -> Self {
+        let count = points.len() as f64;
+        let mean_x = points.iter().map(|p| p.0).sum::<f64>() / count;
+        let mean_y = points.iter().map(|p| p.1).sum::<f64>() / count;
+        let covariance: f64 = points.iter().map(|p| (p.0 - mean_x) * (p.1 - mean_y)).sum();
+        let variance: f64 = points.iter().map(|p| (p.0 - mean_x).powi(2)).sum();
+        Self {
+            slope: covariance / variance,
+            mean_x,
+            mean_y,
         }
     }
 }

@@ -106,13 +106,6 @@ pub(crate) struct OnePoleFilter {
 }
 
 impl OnePoleFilter {
-    /// The filter that passes signals unchanged.
-    pub const IDENTITY: Self = Self {
-        b0: 1.0,
-        b1: 0.0,
-        a1: 0.0,
-    };
-
     /// The filter's impulse response, until its taps become negligible.
     pub fn impulse_response(&self) -> impl Iterator<Item = f32> {
         let mut tap = self.b0;
@@ -196,11 +189,5 @@ mod tests {
         // The truncated impulse response keeps the DC gain.
         let dc_sum: f32 = behind.impulse_response().sum();
         assert!((dc_sum - 1.0).abs() < 1e-4, "{dc_sum}");
-        assert_eq!(
-            OnePoleFilter::IDENTITY
-                .impulse_response()
-                .collect::<Vec<_>>(),
-            [1.0]
-        );
     }
 }

@@ -27,6 +27,11 @@ fn response_in(
     room_impulse_response(&acoustic, config, source, listener)
 }
 
+/// The default head model.
+fn spherical_head() -> HeadModel {
+    HeadModel::Spherical(SphericalHead::new(343.0))
+}
+
 fn peak_index(signal: &[f32]) -> usize {
     (0..signal.len())
         .max_by(|&a, &b| signal[a].abs().total_cmp(&signal[b].abs()))
@@ -178,38 +183,38 @@ fn shoebox_early_reflections_match_allen_and_berkley_images() {
     }
 }
 
-/// The reverberation time of an impulse response by Schroeder's backward integration, from the
-/// slope of a least-squares line through the decay between −5 and −35 dB (T30), seconds.
-fn schroeder_t30(impulse_response: &[f32], sample_rate: f32) -> f32 {
-    let mut remaining: Vec<f64> = impulse_response
-        .iter()
-        .map(|&x| (x as f64).powi(2))
-        .collect();
+/// Schroeder's decay curve of `energies`, `step` seconds apart: by time, the level of the energy
+/// still to come (backward-integrated from the end) relative to the whole, decibels.
+fn schroeder_curve(energies: impl Iterator<Item = f64>, step: f64) -> Vec<(f64, f64)> {
+    let mut remaining: Vec<f64> = energies.collect();
     for index in (0..remaining.len() - 1).rev() {
         remaining[index] += remaining[index + 1];
     }
     let total = remaining[0];
-    let points: Vec<(f64, f64)> = remaining
+    remaining
         .iter()
         .enumerate()
-        .map(|(index, &energy)| {
-            (
-                index as f64 / sample_rate as f64,
-                10.0 * (energy / total).log10(),
-            )
-        })
-        .filter(|&(_, level)| (-35.0..=-5.0).contains(&level))
-        .collect();
-    assert!(points.len() > 100, "the decay does not reach −35 dB");
-    let count = points.len() as f64;
-    let mean_time = points.iter().map(|p| p.0).sum::<f64>() / count;
-    let mean_level = points.iter().map(|p| p.1).sum::<f64>() / count;
-    let covariance: f64 = points
-        .iter()
-        .map(|p| (p.0 - mean_time) * (p.1 - mean_level))
-        .sum();
-    let variance: f64 = points.iter().map(|p| (p.0 - mean_time).powi(2)).sum();
-    (-60.0 / (covariance / variance)) as f32
+        .map(|(index, &energy)| (index as f64 * step, 10.0 * (energy / total).log10()))
+        .collect()
+}
+
+/// The time a decay following the least-squares line through `curve` takes to fall 60 dB.
+fn decay_time(curve: &[(f64, f64)]) -> f64 {
+    -60.0 / super::ray_tracer::LeastSquaresLine::through(curve).slope
+}
+
+/// The reverberation time of an impulse response by Schroeder's backward integration, from the
+/// slope of a least-squares line through the decay between −5 and −35 dB (T30), seconds.
+fn schroeder_t30(impulse_response: &[f32], sample_rate: f32) -> f32 {
+    let curve: Vec<(f64, f64)> = schroeder_curve(
+        impulse_response.iter().map(|&x| (x as f64).powi(2)),
+        1.0 / sample_rate as f64,
+    )
+    .into_iter()
+    .filter(|&(_, level)| (-35.0..=-5.0).contains(&level))
+    .collect();
+    assert!(curve.len() > 100, "the decay does not reach −35 dB");
+    decay_time(&curve) as f32
 }
 
 /// Eyring's reverberation time of a room of `volume` and `surface` with mean absorption
@@ -348,8 +353,8 @@ fn results_do_not_depend_on_the_number_of_threads() {
     let single = run(1);
     assert_eq!(single, run(3));
     assert_eq!(
-        render_binaural(&single, 0.4, &config),
-        render_binaural(&run(2), 0.4, &config)
+        render_binaural(&single, 0.4, &config, &spherical_head()),
+        render_binaural(&run(2), 0.4, &config, &spherical_head())
     );
 }
 
@@ -376,7 +381,7 @@ fn rendered_tail_keeps_the_envelope_energy() {
     };
     let mono = render_mono(&response, &config);
     assert_eq!(mono.len(), config.sample_count());
-    let binaural = render_binaural(&response, 0.0, &config);
+    let binaural = render_binaural(&response, 0.0, &config, &spherical_head());
     for signal in [&mono, &binaural.left, &binaural.right] {
         let energy: f32 = signal.iter().map(|x| x * x).sum();
         assert!(
@@ -437,7 +442,7 @@ fn interaural_time_difference_follows_the_source_side() {
     let listener = Vec3::new(0.0, 1.5, 0.0);
     let render = |direction: Vec3, yaw: f32| {
         let response = response_in(&free_field, &config, listener + direction * 3.0, listener);
-        render_binaural(&response, yaw, &config)
+        render_binaural(&response, yaw, &config, &spherical_head())
     };
     let sample_rate = config.sample_rate as f32;
     let woodworth = HEAD_RADIUS_METRES / 343.0 * (std::f32::consts::FRAC_PI_2 + 1.0);
@@ -654,7 +659,7 @@ fn hybrid_response_timing() {
             render_mono(&response, &config);
         }),
         time_rendering(&|| {
-            render_binaural(&response, 0.3, &config);
+            render_binaural(&response, 0.3, &config, &spherical_head());
         }),
     );
 }
@@ -678,30 +683,12 @@ fn band_energy_bins(response: &RoomResponse) -> Vec<BandValues> {
 /// 0.1 s and 0.7 s, seconds: late enough to be past the early reflections, early enough that
 /// the response's end barely bends the curve.
 fn fitted_decay_time(bins: &[BandValues], band: usize, bin_seconds: f32) -> f64 {
-    let mut remaining: Vec<f64> = bins.iter().map(|bin| bin[band] as f64).collect();
-    for index in (0..remaining.len() - 1).rev() {
-        remaining[index] += remaining[index + 1];
-    }
-    let points: Vec<(f64, f64)> = remaining
-        .iter()
-        .enumerate()
-        .map(|(index, &energy)| {
-            (
-                index as f64 * bin_seconds as f64,
-                10.0 * (energy / remaining[0]).log10(),
-            )
-        })
-        .filter(|&(time, _)| (0.1..=0.7).contains(&time))
-        .collect();
-    let count = points.len() as f64;
-    let mean_time = points.iter().map(|p| p.0).sum::<f64>() / count;
-    let mean_level = points.iter().map(|p| p.1).sum::<f64>() / count;
-    let covariance: f64 = points
-        .iter()
-        .map(|p| (p.0 - mean_time) * (p.1 - mean_level))
-        .sum();
-    let variance: f64 = points.iter().map(|p| (p.0 - mean_time).powi(2)).sum();
-    -60.0 / (covariance / variance)
+    let curve: Vec<(f64, f64)> =
+        schroeder_curve(bins.iter().map(|bin| bin[band] as f64), bin_seconds as f64)
+            .into_iter()
+            .filter(|&(time, _)| (0.1..=0.7).contains(&time))
+            .collect();
+    decay_time(&curve)
 }
 
 /// How far the tails of `config` are from those of `reference` over source–listener `pairs`,
@@ -806,4 +793,79 @@ fn tail_accuracy_in_a_house() {
             100.0 * decay_error
         );
     }
+}
+
+/// Where Debian's `libmysofa1` installs MIT's KEMAR HRTF set (CI installs it).
+const KEMAR_SOFA: &str = "/usr/share/libmysofa/MIT_KEMAR_normal_pinna.sofa";
+
+#[test]
+fn a_measured_hrtf_puts_the_source_on_its_side() {
+    let head = match MeasuredHead::open(std::path::Path::new(KEMAR_SOFA), 16_000) {
+        Ok(head) => HeadModel::Measured(Box::new(head)),
+        Err(error) => panic!("{error}\n(this test needs the KEMAR set: apt install libmysofa1)"),
+    };
+    let free_field = RoomBuilder::default().finish();
+    let config = test_config(0, 0);
+    let listener = Vec3::new(0.0, 1.5, 0.0);
+    let render = |direction: Vec3, yaw: f32| {
+        let response = response_in(&free_field, &config, listener + direction * 3.0, listener);
+        render_binaural(&response, yaw, &config, &head)
+    };
+    let energy = |signal: &[f32]| signal.iter().map(|x| x * x).sum::<f32>();
+    let level_difference_db = |binaural: &BinauralResponse| {
+        10.0 * (energy(&binaural.left) / energy(&binaural.right)).log10()
+    };
+    let sample_rate = config.sample_rate as f32;
+
+    // Straight ahead the ears hear nearly alike (KEMAR is not perfectly symmetric).
+    let ahead = render(Vec3::NEG_Z, 0.0);
+    assert!(right_lag(&ahead).abs() <= 1, "{}", right_lag(&ahead));
+    assert!(
+        level_difference_db(&ahead).abs() < 1.5,
+        "{}",
+        level_difference_db(&ahead)
+    );
+
+    // From the left (−x for yaw 0) the left ear hears first and louder, within a head's delay.
+    let left = render(Vec3::NEG_X, 0.0);
+    let itd = right_lag(&left) as f32 / sample_rate;
+    println!(
+        "KEMAR, source on the left: ITD {:.3} ms, level difference {:.1} dB",
+        itd * 1e3,
+        level_difference_db(&left)
+    );
+    assert!(itd > 0.0003 && itd <= 0.0008, "ITD {itd} s");
+    assert!(level_difference_db(&left) > 6.0);
+
+    // From the right the cues flip; turning the head toward the source cancels them.
+    let right = render(Vec3::X, 0.0);
+    assert!((right_lag(&right) + right_lag(&left)).abs() <= 1);
+    assert!(level_difference_db(&right) < -6.0);
+    let facing = render(Vec3::NEG_X, std::f32::consts::FRAC_PI_2);
+    assert!(right_lag(&facing).abs() <= 1);
+    assert!(level_difference_db(&facing).abs() < 1.5);
+}
+
+#[test]
+fn a_file_that_is_not_sofa_is_an_error_naming_it() {
+    let directory = std::env::temp_dir().join(format!("vxn-hrtf-{}", std::process::id()));
+    std::fs::create_dir_all(&directory).unwrap();
+    let not_sofa = directory.join("head.sofa");
+    std::fs::write(&not_sofa, b"RIFF, but not HDF5").unwrap();
+    let error = MeasuredHead::open(&not_sofa, 16_000)
+        .err()
+        .expect("not a SOFA file");
+    let message = error.to_string();
+    assert!(
+        message.starts_with(&not_sofa.display().to_string()),
+        "{message}"
+    );
+    assert!(message.contains("not a usable SOFA HRTF file"), "{message}");
+    let missing = directory.join("missing.sofa");
+    let message = MeasuredHead::open(&missing, 16_000)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(message.contains("missing.sofa: cannot read"), "{message}");
+    std::fs::remove_dir_all(&directory).unwrap();
 }
