@@ -124,6 +124,17 @@ impl AcousticsConfig {
                 ),
             ));
         }
+        // The decay after the traced time is fitted over the second half of the traced bins.
+        if self.ray_trace_seconds < 4.0 * self.histogram_bin_seconds {
+            return Err((
+                "ray_trace_seconds".into(),
+                format!(
+                    "expected at least four histogram bins ({} s), found {}",
+                    4.0 * self.histogram_bin_seconds,
+                    self.ray_trace_seconds
+                ),
+            ));
+        }
         if self.image_source_order > MAX_IMAGE_SOURCE_ORDER {
             return Err((
                 "image_source_order".into(),
@@ -197,6 +208,11 @@ mod tests {
             ..AcousticsConfig::default()
         };
         assert_eq!(key_of(deep), "image_source_order");
+        let glimpse = AcousticsConfig {
+            ray_trace_seconds: 0.01,
+            ..AcousticsConfig::default()
+        };
+        assert_eq!(key_of(glimpse), "ray_trace_seconds");
     }
 
     #[test]

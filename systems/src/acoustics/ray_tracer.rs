@@ -28,13 +28,14 @@ const MAX_REFLECTIONS: u32 = 2000;
 
 /// The tails' energy envelopes at each of `listeners` from the same rays from `source`: rays
 /// deposit energy while they cross the sphere of radius [`AcousticsConfig::listener_radius`]
-/// around a listener after more reflections than the image-source order.
+/// around a listener after more reflections than the image-source order, for
+/// [`AcousticsConfig::ray_trace_seconds`]; later bins follow [`extend_along_the_decay`].
 ///
 /// Each of the `N` rays carries `4π / N` of a source whose direct sound has energy `1 / d²` at
-/// distance `d`; a ray crossing the sphere along a chord of length `ℓ` deposits its energy times
-/// `ℓ / V`, which on average is the energy per unit area at the sphere. `V` is the volume of the
-/// part of the sphere the listener sees, so that a sphere cut by a wall or a piece of furniture
-/// does not collect less than a whole one.
+/// distance `d`; a ray crossing the sphere along a chord of length `ℓ` (whose middle the
+/// listener sees) deposits its energy times `ℓ / V`, which on average is the energy per unit
+/// area at the sphere. `V` is the volume of the part of the sphere the listener sees, so that a
+/// sphere cut by a wall or a piece of furniture does not collect less than a whole one.
 pub(crate) fn late_tails(
     scene: &AcousticScene,
     config: &AcousticsConfig,
