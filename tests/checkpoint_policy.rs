@@ -4,11 +4,13 @@
 //! set.
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
 use candle_core::Device;
 use vxn_agents::vienna::ViennaConfig;
 use vxn_agents::{ModelConfig, NavigationModel};
+
+mod support;
 
 /// `vxn-engine run SCENARIO --policy POLICY --output OUTPUT` on two threads.
 fn run(scenario: &Path, policy: &str, output: &Path) -> Output {
@@ -16,12 +18,11 @@ fn run(scenario: &Path, policy: &str, output: &Path) -> Output {
 }
 
 fn run_on_threads(scenario: &Path, policy: &str, output: &Path, threads: &str) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_vxn-engine"))
-        .args(["run", scenario.to_str().unwrap(), "--policy", policy])
-        .args(["--output", output.to_str().unwrap()])
-        .env("RAYON_NUM_THREADS", threads)
-        .output()
-        .unwrap()
+    let (scenario, output) = (scenario.to_str().unwrap(), output.to_str().unwrap());
+    support::vxn_engine(
+        &["run", scenario, "--policy", policy, "--output", output],
+        threads,
+    )
 }
 
 /// A small scenario whose sensors make what the cpu-small preset reads, with cheap audio.

@@ -2,15 +2,10 @@
 //! left intact) and the same bytes whatever the thread count.
 
 use std::path::Path;
-use std::process::{Command, Output};
 
-fn vxn_engine(arguments: &[&str], threads: &str) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_vxn-engine"))
-        .args(arguments)
-        .env("RAYON_NUM_THREADS", threads)
-        .output()
-        .unwrap()
-}
+mod support;
+
+use support::vxn_engine;
 
 fn write_scenario(directory: &Path, name: &str, text: &str) -> String {
     let path = directory.join(name);

@@ -1,6 +1,7 @@
 //! Shared by the integration tests: a small scenario that runs quickly in the dev profile.
 
 use std::path::Path;
+use std::process::{Command, Output};
 
 use vxn_components::Task;
 use vxn_engine::episode_sets::training_source;
@@ -8,6 +9,8 @@ use vxn_engine::scenario::Scenario;
 use vxn_engine::simulation::{Engine, EngineSettings, WorldData, builtin_policy};
 
 /// A scenario with a handful of houses and a few dozen episodes per task and split.
+// Every test binary includes this module; not all of them use this scenario.
+#[allow(dead_code)]
 pub fn small_scenario(episodes_per_task: u32) -> Scenario {
     let text = format!(
         r#"
@@ -46,4 +49,15 @@ pub fn random_engine_on_training_episodes(
         policy,
     };
     Engine::new(scenario, world, settings).unwrap()
+}
+
+/// Runs the `vxn-engine` binary with `arguments` on `threads` rayon threads.
+// Every test binary includes this module; not all of them run the binary.
+#[allow(dead_code)]
+pub fn vxn_engine(arguments: &[&str], threads: &str) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_vxn-engine"))
+        .args(arguments)
+        .env("RAYON_NUM_THREADS", threads)
+        .output()
+        .unwrap()
 }

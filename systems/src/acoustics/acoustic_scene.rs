@@ -228,13 +228,14 @@ impl AcousticScene {
         direction: Vec3,
         max_distance: f32,
     ) -> Option<RayHit> {
-        self.first_hit(origin, direction, SURFACE_EPSILON..max_distance, None)
+        self.cast_ray_leaving(origin, direction, max_distance, None)
     }
 
     /// The first triangle, not in plane `leaving` (the one a reflected ray leaves from, if
     /// any), that a ray from `origin` along the unit vector `direction` crosses, from either
-    /// side, closer than `max_distance`. With a plane to leave, hits at any distance count, so
-    /// that a ray reflected next to a corner cannot slip through the other wall.
+    /// side, closer than `max_distance` (and, without a plane to leave, farther than
+    /// [`SURFACE_EPSILON`]). With a plane to leave, hits at any distance count, so that a ray
+    /// reflected next to a corner cannot slip through the other wall.
     pub(crate) fn cast_ray_leaving(
         &self,
         origin: Vec3,
@@ -242,26 +243,16 @@ impl AcousticScene {
         max_distance: f32,
         leaving: Option<u32>,
     ) -> Option<RayHit> {
+        if self.triangles.is_empty() {
+            return None;
+        }
         let nearest = if leaving.is_some() {
             0.0
         } else {
             SURFACE_EPSILON
         };
-        self.first_hit(origin, direction, nearest..max_distance, leaving)
-    }
-
-    fn first_hit(
-        &self,
-        origin: Vec3,
-        direction: Vec3,
-        range: std::ops::Range<f32>,
-        leaving: Option<u32>,
-    ) -> Option<RayHit> {
-        if self.triangles.is_empty() {
-            return None;
-        }
         self.bvh
-            .first_hit(origin, direction, range, |triangle| {
+            .first_hit(origin, direction, nearest..max_distance, |triangle| {
                 leaving == Some(self.triangles[triangle as usize].plane)
             })
             .map(|(triangle, distance)| RayHit { distance, triangle })
