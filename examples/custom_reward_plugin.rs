@@ -21,7 +21,7 @@ pub struct CollisionPenaltyPlugin {
 }
 
 impl Plugin for CollisionPenaltyPlugin {
-    fn build(&self, app: &mut SimulationApp) {
+    fn build(self, app: &mut SimulationApp) {
         app.insert_resource(CollisionPenalty(self.penalty));
         // After the built-in terms (which overwrite the reward) and, being in the Reward set,
         // before Terminate ends episodes and before anything reads the reward.

@@ -4,6 +4,7 @@
 mod action;
 mod agent;
 mod category;
+mod config_error;
 mod episode;
 mod rules;
 mod scene;
@@ -15,6 +16,7 @@ pub use agent::{
     GoalDistance, OracleHint, StepReward, VisitedVoxels, forward_of,
 };
 pub use category::{ObjectCategory, RoomType};
+pub use config_error::{ConfigChecks, ConfigError};
 pub use episode::{
     Episode, EpisodeGoal, ObjectGoalInstance, SoundSource, TargetDescription, ViewPoint,
 };

@@ -71,7 +71,7 @@ impl PolicyPlugin {
 }
 
 impl Plugin for PolicyPlugin {
-    fn build(&self, app: &mut SimulationApp) {
+    fn build(self, app: &mut SimulationApp) {
         let policy = self
             .policy
             .lock()

@@ -97,7 +97,7 @@ impl RunRecording {
 pub struct RunRecordingPlugin;
 
 impl Plugin for RunRecordingPlugin {
-    fn build(&self, app: &mut SimulationApp) {
+    fn build(self, app: &mut SimulationApp) {
         app.add_systems(
             StepSet::Terminate,
             record_steps_and_ends.after(MetricsSystems::Score),

@@ -57,7 +57,7 @@ pub fn builtin_policy(kind: PolicyKind, slots: usize, seed: u64) -> Box<dyn Poli
 pub struct DefaultPlugins;
 
 impl Plugin for DefaultPlugins {
-    fn build(&self, app: &mut SimulationApp) {
+    fn build(self, app: &mut SimulationApp) {
         app.add_plugin(EpisodesPlugin)
             .add_plugin(LocomotionPlugin)
             .add_plugin(NavigationPlugin)

@@ -2,6 +2,7 @@
 //! whose [`StepSet`]s run in a fixed chain; domain modules and researchers add systems through
 //! [`Plugin`]s.
 
+use std::sync::Mutex;
 use std::time::Instant;
 
 use bevy_ecs::prelude::*;
@@ -86,9 +87,85 @@ impl StepTimings {
 
 /// A piece of simulation: adds resources and systems to a [`SimulationApp`]. Every domain module
 /// of the engine is one, and so is any researcher's extension.
-pub trait Plugin {
-    fn build(&self, app: &mut SimulationApp);
+///
+/// A plugin's fields are its configuration: `build` consumes the plugin and inserts what it
+/// carries as resources, so nothing has to be inserted before a plugin is added.
+pub trait Plugin: 'static {
+    fn build(self, app: &mut SimulationApp);
 }
+
+/// A system's failure inside a step: which system failed, in which step, and why.
+#[derive(Debug, thiserror::Error)]
+#[error("{system} failed in step {step}")]
+pub struct StepFailure {
+    /// The failing system, as its plugin names it (for example `render::render_panoramas`).
+    pub system: &'static str,
+    pub step: u64,
+    #[source]
+    pub cause: Box<dyn std::error::Error + Send + Sync>,
+}
+
+/// Failures reported by systems during the step now running; [`SimulationApp::step`] returns the
+/// first of them once the schedule has finished. Systems only read this resource (the list sits
+/// behind a lock), so systems that may fail can still run side by side.
+#[derive(Resource, Debug, Default)]
+pub struct StepFailures {
+    reported: Mutex<Vec<StepFailure>>,
+}
+
+impl StepFailures {
+    /// Records `system`'s failure in `step`.
+    pub fn report(
+        &self,
+        system: &'static str,
+        step: u64,
+        cause: impl Into<Box<dyn std::error::Error + Send + Sync>>,
+    ) {
+        self.reported
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner())
+            .push(StepFailure {
+                system,
+                step,
+                cause: cause.into(),
+            });
+    }
+
+    /// The failure of the alphabetically first failing system, if any, so that which failure
+    /// is returned does not depend on thread scheduling; the list is emptied.
+    fn take_first(&mut self) -> Option<StepFailure> {
+        let reported = self
+            .reported
+            .get_mut()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
+        reported.sort_by_key(|failure| failure.system);
+        let first = (!reported.is_empty()).then(|| reported.remove(0));
+        reported.clear();
+        first
+    }
+}
+
+/// The adapter that lets a system which returns a `Result` report its error instead of panicking:
+/// `app.add_systems(set, my_system.pipe(report_failure("domain::my_system")))`. The step then
+/// returns the error, with the system's name, as a [`StepFailure`].
+pub fn report_failure<E>(
+    system: &'static str,
+) -> impl FnMut(In<Result<(), E>>, Res<StepFailures>, Res<StepClock>)
+where
+    E: Into<Box<dyn std::error::Error + Send + Sync>>,
+{
+    move |In(result), failures, clock| {
+        if let Err(error) = result {
+            failures.report(system, clock.step, error);
+        }
+    }
+}
+
+/// Why the step schedule cannot be built (for example two systems touching the same data
+/// unordered).
+#[derive(Debug, thiserror::Error)]
+#[error("the step schedule cannot be built: {0}")]
+pub struct ScheduleError(String);
 
 /// The ECS world plus the step schedule.
 ///
@@ -117,6 +194,7 @@ impl SimulationApp {
         let mut world = World::new();
         world.init_resource::<StepClock>();
         world.init_resource::<StepTimings>();
+        world.init_resource::<StepFailures>();
         let mut schedule = Schedule::new(Step);
         schedule.set_build_settings(ScheduleBuildSettings {
             ambiguity_detection: LogLevel::Error,
@@ -184,17 +262,21 @@ impl SimulationApp {
     }
 
     /// Builds the schedule now, so that ordering mistakes surface before the first step.
-    pub fn initialize(&mut self) -> Result<(), String> {
+    pub fn initialize(&mut self) -> Result<(), ScheduleError> {
         self.world
             .schedule_scope(Step, |world, schedule| schedule.initialize(world))
             .map(|_| ())
-            .map_err(|error| format!("the step schedule cannot be built: {error}"))
+            .map_err(|error| ScheduleError(error.to_string()))
     }
 
-    /// Runs one step of every slot.
-    pub fn step(&mut self) {
+    /// Runs one step of every slot; fails with the first [`StepFailure`] a system reported.
+    pub fn step(&mut self) -> Result<(), StepFailure> {
         self.world.run_schedule(Step);
         self.world.resource_mut::<StepClock>().step += 1;
+        match self.world.resource_mut::<StepFailures>().take_first() {
+            Some(failure) => Err(failure),
+            None => Ok(()),
+        }
     }
 }
 

@@ -13,4 +13,7 @@ pub mod scene;
 pub mod tasks;
 mod triangle_bvh;
 
-pub use app::{Plugin, SimulationApp, StepClock, StepSet, StepTimings};
+pub use app::{
+    Plugin, ScheduleError, SimulationApp, StepClock, StepFailure, StepFailures, StepSet, StepTimings,
+    report_failure,
+};

@@ -6,11 +6,11 @@ use vxn_components::{AgentPose, EpisodeSlot, Task};
 
 use super::{
     AcousticScene, AcousticsError, AudioConfig, AudioObserver, BackgroundSound, ListenerState,
-    SoundBank, emitter_position,
+    ObservationError, SoundBank, emitter_position,
 };
 use crate::episodes::{ActiveEpisode, SlotOrder};
 use crate::scene::SceneLibrary;
-use crate::{Plugin, SimulationApp, StepClock, StepSet};
+use crate::{Plugin, SimulationApp, StepClock, StepSet, report_failure};
 
 /// The acoustic view of every scene (indexed like the scene library), the sounds, and the
 /// observer with its cache, built once per scenario.
@@ -156,16 +156,21 @@ pub enum AudioSystems {
     Observations,
 }
 
-/// Binaural spectrogram observations of every slot, made in one batch per step (Observe).
-/// Needs the [`AudioWorld`] resource.
-pub struct AudioPlugin;
+/// Binaural spectrogram observations of every slot, made in one batch per step (Observe), by the
+/// acoustics it carries.
+pub struct AudioPlugin {
+    pub world: AudioWorld,
+}
 
 impl Plugin for AudioPlugin {
-    fn build(&self, app: &mut SimulationApp) {
+    fn build(self, app: &mut SimulationApp) {
+        app.insert_resource(self.world);
         app.world.init_resource::<AudioObservations>();
         app.add_systems(
             StepSet::Observe,
-            hear_observations.in_set(AudioSystems::Observations),
+            hear_observations
+                .pipe(report_failure("acoustics::hear_observations"))
+                .in_set(AudioSystems::Observations),
         );
     }
 }
@@ -174,7 +179,7 @@ impl Plugin for AudioPlugin {
 /// the observer's cache. Runs in Observe, after Reset, so that each slot hears its current
 /// episode where it stands; it shares no data with rendering, so the two may run side by side.
 /// Every episode's sound plays from its sounding object ([`emitter_position`]), the window of its
-/// sound advancing with the episode's step.
+/// sound advancing with the episode's step. An observer failure is the step's failure.
 pub fn hear_observations(
     mut audio: ResMut<AudioWorld>,
     scenes: Res<SceneLibrary>,
@@ -183,7 +188,7 @@ pub fn hear_observations(
     slots: Query<(&ActiveEpisode, &AgentPose)>,
     mut slot_order: Local<SlotOrder>,
     entities: Query<(Entity, &EpisodeSlot)>,
-) {
+) -> Result<(), ObservationError> {
     let started = Instant::now();
     let audio = &mut *audio;
     let observations = &mut *observations;
@@ -203,7 +208,7 @@ pub fn hear_observations(
             continue;
         };
         let episode = &prepared.episode;
-        let starting = active.started_at_step == clock.step;
+        let starting = active.is_new(&clock, StepSet::Observe);
         if starting && episode.task != Task::AudioGoal {
             observations.goal_sounds[slot * length..(slot + 1) * length].fill(0.0);
         }
@@ -220,7 +225,7 @@ pub fn hear_observations(
             sound,
             position: pose.position,
             yaw: pose.yaw,
-            step: clock.step - active.started_at_step,
+            step: active.actions_taken(&clock, StepSet::Observe),
         });
         if starting && episode.task == Task::AudioGoal {
             new_goals.push(slot);
@@ -237,8 +242,7 @@ pub fn hear_observations(
     };
     audio
         .observer
-        .observe(&audio.scenes, &audio.sounds, &observations.listeners, out)
-        .expect("the audio world was built for these scenes and sounds");
+        .observe(&audio.scenes, &audio.sounds, &observations.listeners, out)?;
     if !every_slot_listens {
         for (row, slot) in observations.listening_slots.iter().enumerate() {
             observations.spectrograms[slot * length..(slot + 1) * length]
@@ -252,4 +256,5 @@ pub fn hear_observations(
     }
     observations.listener_steps += observations.listeners.len() as u64;
     observations.seconds += started.elapsed().as_secs_f64();
+    Ok(())
 }

@@ -30,7 +30,7 @@ pub enum EpisodeSystems {
 pub struct EpisodesPlugin;
 
 impl Plugin for EpisodesPlugin {
-    fn build(&self, app: &mut SimulationApp) {
+    fn build(self, app: &mut SimulationApp) {
         app.add_systems(
             StepSet::Reset,
             reset_ended_episodes.in_set(EpisodeSystems::Reset),

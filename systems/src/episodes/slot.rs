@@ -9,6 +9,7 @@ use vxn_components::{
 };
 
 use super::PreparedEpisode;
+use crate::{StepClock, StepSet};
 
 /// The episode a slot is running, if any (a slot is idle once a fixed queue runs dry).
 #[derive(Component, Debug, Default)]
@@ -18,6 +19,36 @@ pub struct ActiveEpisode {
     pub started_at_step: u64,
     /// Episodes this slot has started so far.
     pub started_count: u64,
+}
+
+impl ActiveEpisode {
+    /// How many actions the current episode has taken, as seen by a system running in `stage`
+    /// of step `clock.step`.
+    ///
+    /// An episode starts in the Reset set of step `started_at_step` and takes its first action in
+    /// the Act set of the next step. So a system in Reset or Observe sees `clock.step −
+    /// started_at_step` actions, while one in Act, Move, Measure, Reward or Terminate, which run
+    /// before this step's Reset, sees the action of this step still being carried out and counts
+    /// one fewer. 0 for an idle slot.
+    pub fn actions_taken(&self, clock: &StepClock, stage: StepSet) -> u64 {
+        if self.current.is_none() {
+            return 0;
+        }
+        let since_start = clock.step.saturating_sub(self.started_at_step);
+        if (stage as usize) < (StepSet::Reset as usize) {
+            since_start.saturating_sub(1)
+        } else {
+            since_start
+        }
+    }
+
+    /// Whether the slot runs an episode that has completed no action yet: true from the Reset
+    /// that started it to the end of the next step's Terminate, whose Act chose its first
+    /// action (see [`ActiveEpisode::actions_taken`]). Observe uses it to render goal images and hear goal
+    /// sounds once per episode; Act uses it to tell a policy to forget the slot's last episode.
+    pub fn is_new(&self, clock: &StepClock, stage: StepSet) -> bool {
+        self.current.is_some() && self.actions_taken(clock, stage) == 0
+    }
 }
 
 /// The slot's own random stream, used when it samples episodes; seeded from the scenario seed and

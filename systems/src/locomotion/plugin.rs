@@ -59,7 +59,7 @@ pub enum LocomotionSystems {
 pub struct LocomotionPlugin;
 
 impl Plugin for LocomotionPlugin {
-    fn build(&self, app: &mut SimulationApp) {
+    fn build(self, app: &mut SimulationApp) {
         app.add_systems(StepSet::Move, move_agents.in_set(LocomotionSystems::Move));
     }
 }

@@ -20,7 +20,7 @@ pub enum MetricsSystems {
 pub struct MetricsPlugin;
 
 impl Plugin for MetricsPlugin {
-    fn build(&self, app: &mut SimulationApp) {
+    fn build(self, app: &mut SimulationApp) {
         app.world.init_resource::<MetricsSummary>();
         app.configure_sets((MetricsSystems::Score, MetricsSystems::Summarize).chain())
             .add_systems(

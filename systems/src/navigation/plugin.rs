@@ -43,7 +43,7 @@ pub enum NavigationSystems {
 pub struct NavigationPlugin;
 
 impl Plugin for NavigationPlugin {
-    fn build(&self, app: &mut SimulationApp) {
+    fn build(self, app: &mut SimulationApp) {
         app.world.init_resource::<OracleHintsWanted>();
         app.add_systems(
             StepSet::Measure,

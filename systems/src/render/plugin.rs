@@ -4,10 +4,12 @@ use bevy_ecs::prelude::*;
 use image::RgbImage;
 use vxn_components::{AgentBody, AgentPose, EpisodeSlot, TargetDescription};
 
-use super::{ObservationRenderer, PanoramaBuffers, PanoramaCamera, RenderConfig, RenderStats};
+use super::{
+    ObservationRenderer, PanoramaBuffers, PanoramaCamera, RenderConfig, RenderError, RenderStats,
+};
 use crate::episodes::{ActiveEpisode, SlotOrder};
 use crate::navigation::NavigationSystems;
-use crate::{Plugin, SimulationApp, StepClock, StepSet};
+use crate::{Plugin, SimulationApp, StepClock, StepSet, report_failure};
 
 /// The renderer (CPU ray casters or the wgpu batch renderer, with every scene loaded) and its
 /// settings, built once per scenario.
@@ -58,15 +60,20 @@ pub enum RenderSystems {
     Panoramas,
 }
 
-/// Panoramic RGB-D observations of every slot, rendered in one batch per step (Observe).
-pub struct RenderPlugin;
+/// Panoramic RGB-D observations of every slot, rendered in one batch per step (Observe), by the
+/// renderer and settings it carries.
+pub struct RenderPlugin {
+    pub world: RenderWorld,
+}
 
 impl Plugin for RenderPlugin {
-    fn build(&self, app: &mut SimulationApp) {
+    fn build(self, app: &mut SimulationApp) {
+        app.insert_resource(self.world);
         app.world.init_resource::<VisualObservations>();
         app.add_systems(
             StepSet::Observe,
             render_observations
+                .pipe(report_failure("render::render_observations"))
                 .in_set(RenderSystems::Panoramas)
                 .after(NavigationSystems::OracleHints),
         );
@@ -76,6 +83,7 @@ impl Plugin for RenderPlugin {
 /// Reads every slot's pose and episode; writes [`VisualObservations`]. Runs in Observe, after
 /// Reset, so that the panoramas show where each slot's current episode stands, and goal images
 /// are taken for image-goal episodes that began in this step. Idle slots keep their last camera.
+/// A renderer failure (a lost GPU device, say) is the step's failure.
 pub fn render_observations(
     mut render: ResMut<RenderWorld>,
     body: Res<AgentBody>,
@@ -84,7 +92,7 @@ pub fn render_observations(
     slots: Query<(&ActiveEpisode, &AgentPose)>,
     mut slot_order: Local<SlotOrder>,
     entities: Query<(Entity, &EpisodeSlot)>,
-) {
+) -> Result<(), RenderError> {
     let started = Instant::now();
     let observations = &mut *observations;
     let order = slot_order.of(entities.iter());
@@ -112,7 +120,7 @@ pub fn render_observations(
             yaw: pose.yaw,
         };
         if let (true, TargetDescription::Image { position, yaw }) = (
-            active.started_at_step == clock.step,
+            active.is_new(&clock, StepSet::Observe),
             &prepared.episode.target,
         ) {
             new_goal_views.push((
@@ -133,16 +141,14 @@ pub fn render_observations(
             &render.config,
             clock.step,
             &mut observations.panoramas,
-        )
-        .expect("the renderer was created for these scenes and settings");
+        )?;
     let view_length = observations.panoramas.rgb_resolution().pow(2) * 3;
     observations
         .goal_images
         .resize(order.len() * view_length, 0);
     let goal_views = render
         .renderer
-        .render_views(&new_goal_views, 0, &render.config, clock.step)
-        .expect("the renderer was created for these scenes and settings");
+        .render_views(&new_goal_views, 0, &render.config, clock.step)?;
     for ((slot, _), view) in new_goal_views.iter().zip(&goal_views) {
         let slot = *slot as usize;
         observations.goal_images[slot * view_length..(slot + 1) * view_length]
@@ -152,4 +158,5 @@ pub fn render_observations(
         stats.rays_cast + goal_views.len() as u64 * render.config.rays_per_view();
     observations.stats.views += stats.views + goal_views.len() as u64;
     observations.seconds += started.elapsed().as_secs_f64();
+    Ok(())
 }

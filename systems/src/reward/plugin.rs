@@ -21,7 +21,7 @@ pub enum RewardSystems {
 pub struct RewardPlugin;
 
 impl Plugin for RewardPlugin {
-    fn build(&self, app: &mut SimulationApp) {
+    fn build(self, app: &mut SimulationApp) {
         app.add_systems(
             StepSet::Measure,
             mark_visited_voxels.in_set(RewardSystems::Voxels),
