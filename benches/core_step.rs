@@ -2,9 +2,8 @@
 //! no sensors, on streamed training episodes (the `bench-core` scenario's setting).
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use vxn_engine::episode_sets::training_source;
 use vxn_engine::scenario::Scenario;
-use vxn_engine::simulation::{Engine, EngineSettings, WorldData};
+use vxn_engine::simulation::Engine;
 
 fn core_step(criterion: &mut Criterion) {
     let scenario = Scenario::load(std::path::Path::new(concat!(
@@ -12,30 +11,20 @@ fn core_step(criterion: &mut Criterion) {
         "/../scenarios/bench-core.toml"
     )))
     .expect("the shipped scenario is valid");
-    let world = WorldData::build(&scenario);
-    let source =
-        training_source(&scenario, &world, &scenario.bench.tasks).expect("train scenes have goals");
     let slots = scenario.bench.parallel_episodes;
-    let policy = scenario
-        .bench
-        .policy
-        .build(&scenario, slots as usize, &scenario.bench.tasks)
-        .expect("the scenario's policy is built in");
-    let settings = EngineSettings {
-        slots,
-        seed: scenario.seed,
-        locomotion: scenario.bench.locomotion,
-        source,
-        policy,
-    };
-    let mut engine =
-        Engine::new(&scenario, world, settings).expect("the CPU renderer needs no device");
+    let mut engine = Engine::from_scenario(&scenario)
+        .slots(slots)
+        .tasks(&scenario.bench.tasks)
+        .policy(scenario.bench.policy.clone())
+        .locomotion(scenario.bench.locomotion)
+        .build()
+        .expect("the shipped scenario builds on the CPU");
     for _ in 0..scenario.bench.warmup_steps {
-        engine.step();
+        engine.step().expect("the core step has no fallible system");
     }
     let mut group = criterion.benchmark_group("core");
     group.throughput(Throughput::Elements(u64::from(slots)));
-    group.bench_function("step_4096_agents", |bencher| bencher.iter(|| engine.step()));
+    group.bench_function("step_4096_agents", |bencher| bencher.iter(|| engine.step().expect("the core step has no fallible system")));
     group.finish();
 }
 

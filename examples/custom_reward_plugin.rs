@@ -5,9 +5,10 @@
 
 use bevy_ecs::prelude::*;
 use vxn_components::{Collisions, StepReward};
-use vxn_engine::episode_sets::training_source;
+use vxn_agents::PolicyKind;
+use vxn_engine::policy_choice::PolicyChoice;
 use vxn_engine::scenario::Scenario;
-use vxn_engine::simulation::{Engine, EngineSettings, WorldData, builtin_policy};
+use vxn_engine::simulation::Engine;
 use vxn_systems::reward::RewardSystems;
 use vxn_systems::{Plugin, SimulationApp, StepSet};
 
@@ -47,26 +48,17 @@ pub fn penalize_collisions(
 
 fn main() -> anyhow::Result<()> {
     let scenario = Scenario::load(std::path::Path::new("scenarios/quickstart.toml"))?;
-    let world = WorldData::build(&scenario);
-    let source = training_source(&scenario, &world, &scenario.bench.tasks)?;
-    let slots = 256;
-    let settings = EngineSettings {
-        slots,
-        seed: scenario.seed,
-        locomotion: scenario.bench.locomotion,
-        source,
-        policy: builtin_policy(
-            vxn_agents::PolicyKind::Random,
-            slots as usize,
-            scenario.seed,
-        ),
-    };
-    let mut engine = Engine::new(&scenario, world, settings)?;
-    engine.add_plugin(CollisionPenaltyPlugin { penalty: 0.05 });
+    let mut engine = Engine::from_scenario(&scenario)
+        .slots(256)
+        .tasks(&scenario.bench.tasks)
+        .policy(PolicyChoice::Builtin(PolicyKind::Random))
+        .locomotion(scenario.bench.locomotion)
+        .plugin(CollisionPenaltyPlugin { penalty: 0.05 })
+        .build()?;
     let (mut total_reward, mut blocked_moves) = (0.0f64, 0u64);
     let mut rewards = engine.app.world.query::<(&StepReward, &Collisions)>();
     for _ in 0..200 {
-        engine.step();
+        engine.step()?;
         for (reward, collisions) in rewards.iter(&engine.app.world) {
             total_reward += f64::from(reward.total);
             blocked_moves += u64::from(collisions.this_step);

@@ -77,7 +77,7 @@ fn the_same_seed_gives_byte_identical_outputs() {
 #[test]
 fn evaluating_from_written_episode_files_matches_evaluating_the_sampled_episodes() {
     let mut scenario = support::small_scenario(5);
-    let world = WorldData::build(&scenario);
+    let world = WorldData::build(&scenario).unwrap();
     let dataset = tempfile::tempdir().unwrap();
     for split in [Split::ValSeen, Split::ValUnseen] {
         for task in Task::ALL {
@@ -110,7 +110,7 @@ fn evaluating_from_written_episode_files_matches_evaluating_the_sampled_episodes
 #[test]
 fn an_episode_file_with_an_unreachable_goal_is_rejected_by_name() {
     let mut scenario = support::small_scenario(3);
-    let world = WorldData::build(&scenario);
+    let world = WorldData::build(&scenario).unwrap();
     let dataset = tempfile::tempdir().unwrap();
     let path = episode_file_path(dataset.path(), Task::ImageGoal, Split::ValSeen);
     let mut episodes: Vec<_> =

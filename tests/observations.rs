@@ -24,11 +24,13 @@ fn panoramas_and_goal_images_are_taken_from_the_slots_poses() {
         ..RenderConfig::default()
     });
     let mut engine =
-        support::random_engine_on_training_episodes(&scenario, &[Task::ImageGoal, Task::Vln], 4);
+        support::random_engine_on_training_episodes(&scenario, &[Task::ImageGoal, Task::Vln], 4)
+            .build()
+            .unwrap();
     let camera_height = AgentBody::default().camera_height;
     let mut checked_goal_images = 0;
     for step in 0..6u64 {
-        engine.step();
+        engine.step().unwrap();
         let world = &mut engine.app.world;
         let mut query = world.query::<(&EpisodeSlot, &ActiveEpisode, &AgentPose)>();
         let render = world.resource::<RenderWorld>();
@@ -95,10 +97,12 @@ fn slots_hear_their_episodes_sounding_objects_where_they_stand() {
         &scenario,
         &[Task::AudioGoal, Task::ObjectGoal],
         slots,
-    );
+    )
+    .build()
+    .unwrap();
     let (mut checked_goal_sounds, mut checked_silences) = (0, 0);
     for step in 0..5u64 {
-        engine.step();
+        engine.step().unwrap();
         let world = &mut engine.app.world;
         let mut query = world.query::<(&EpisodeSlot, &ActiveEpisode, &AgentPose)>();
         let scenes = &world.resource::<SceneLibrary>().scenes;

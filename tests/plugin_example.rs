@@ -11,14 +11,16 @@ use vxn_components::{Collisions, StepReward};
 #[test]
 fn the_penalty_is_paid_on_exactly_the_blocked_moves() {
     let scenario = support::small_scenario(8);
-    let mut engine =
-        support::random_engine_on_training_episodes(&scenario, &scenario.bench.tasks, 64);
     let penalty = 0.5;
-    engine.add_plugin(example::CollisionPenaltyPlugin { penalty });
+    let mut engine =
+        support::random_engine_on_training_episodes(&scenario, &scenario.bench.tasks, 64)
+            .plugin(example::CollisionPenaltyPlugin { penalty })
+            .build()
+            .unwrap();
     let mut rewards = engine.app.world.query::<(&StepReward, &Collisions)>();
     let mut penalised = 0;
     for _ in 0..150 {
-        engine.step();
+        engine.step().unwrap();
         for (reward, collisions) in rewards.iter(&engine.app.world) {
             let built_in = reward.success + reward.progress + reward.slack + reward.explore;
             let expected = if collisions.this_step {

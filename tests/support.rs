@@ -3,10 +3,11 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
+use vxn_agents::PolicyKind;
 use vxn_components::Task;
-use vxn_engine::episode_sets::training_source;
+use vxn_engine::policy_choice::PolicyChoice;
 use vxn_engine::scenario::Scenario;
-use vxn_engine::simulation::{Engine, EngineSettings, WorldData, builtin_policy};
+use vxn_engine::simulation::{Engine, EngineBuilder};
 
 /// A scenario with a handful of houses and a few dozen episodes per task and split.
 // Every test binary includes this module; not all of them use this scenario.
@@ -30,25 +31,20 @@ maps_per_task = 1
     Scenario::parse(&text, Path::new("test-small.toml")).expect("the test scenario is valid")
 }
 
-/// An engine of `slots` slots on `scenario`'s training stream of `tasks`, random policy.
+/// An engine of `slots` slots on `scenario`'s training stream of `tasks`, random policy, ready
+/// to take more plugins before it is built.
 // Every test binary includes this module; not all of them build engines.
 #[allow(dead_code)]
-pub fn random_engine_on_training_episodes(
-    scenario: &Scenario,
+pub fn random_engine_on_training_episodes<'a>(
+    scenario: &'a Scenario,
     tasks: &[Task],
     slots: usize,
-) -> Engine {
-    let world = WorldData::build(scenario);
-    let source = training_source(scenario, &world, tasks).unwrap();
-    let policy = builtin_policy(vxn_agents::PolicyKind::Random, slots, scenario.seed);
-    let settings = EngineSettings {
-        slots: slots as u32,
-        seed: scenario.seed,
-        locomotion: scenario.bench.locomotion,
-        source,
-        policy,
-    };
-    Engine::new(scenario, world, settings).unwrap()
+) -> EngineBuilder<'a> {
+    Engine::from_scenario(scenario)
+        .slots(slots as u32)
+        .tasks(tasks)
+        .policy(PolicyChoice::Builtin(PolicyKind::Random))
+        .locomotion(scenario.bench.locomotion)
 }
 
 /// Runs the `vxn-engine` binary with `arguments` on `threads` rayon threads.

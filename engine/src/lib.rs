@@ -5,6 +5,8 @@ pub mod commands;
 pub mod dataset;
 pub mod episode_sets;
 pub mod maps;
+#[cfg(test)]
+mod manifest_tests;
 pub mod output;
 pub mod policy_choice;
 pub mod policy_inference;

@@ -5,13 +5,13 @@ use std::time::{Duration, Instant};
 
 use bevy_ecs::prelude::*;
 use vxn_agents::inputs::Target;
-use vxn_agents::{Policy, PolicyBatch, SlotObservations};
+use vxn_agents::{AgentError, AgentResult, Policy, PolicyBatch, SlotObservations};
 use vxn_components::{Action, ChosenAction, EpisodeSlot, OracleHint, TargetDescription, Task};
 use vxn_systems::acoustics::AudioObservations;
 use vxn_systems::episodes::ActiveEpisode;
 use vxn_systems::navigation::OracleHintsWanted;
 use vxn_systems::render::VisualObservations;
-use vxn_systems::{Plugin, SimulationApp, StepClock, StepSet};
+use vxn_systems::{Plugin, SimulationApp, StepClock, StepSet, report_failure};
 
 /// The policy acting for every slot, with its batch buffers (allocated once, indexed by slot).
 #[derive(Resource)]
@@ -55,53 +55,43 @@ impl ActivePolicy {
     }
 }
 
-/// Runs the policy in Act; asks Observe for oracle hints when the policy needs them.
+/// Runs the policy it carries in Act, for `slots` slots; asks Observe for oracle hints when the
+/// policy needs them.
 pub struct PolicyPlugin {
-    pub policy: std::sync::Mutex<Option<Box<dyn Policy>>>,
+    pub policy: Box<dyn Policy>,
     pub slots: usize,
-}
-
-impl PolicyPlugin {
-    pub fn new(policy: Box<dyn Policy>, slots: usize) -> Self {
-        Self {
-            policy: std::sync::Mutex::new(Some(policy)),
-            slots,
-        }
-    }
 }
 
 impl Plugin for PolicyPlugin {
     fn build(self, app: &mut SimulationApp) {
-        let policy = self
-            .policy
-            .lock()
-            .expect("not poisoned")
-            .take()
-            .expect("a policy plugin is built once");
-        app.insert_resource(OracleHintsWanted(policy.needs_oracle_hints()));
-        app.insert_resource(ActivePolicy::new(policy, self.slots));
-        app.add_systems(StepSet::Act, act_for_every_slot);
+        app.insert_resource(OracleHintsWanted(self.policy.needs_oracle_hints()));
+        app.insert_resource(ActivePolicy::new(self.policy, self.slots));
+        app.add_systems(
+            StepSet::Act,
+            act_for_every_slot.pipe(report_failure("policy::act_for_every_slot")),
+        );
     }
 }
 
 /// Reads every slot's task, episode start and oracle hint, and for policies that read them the
 /// panoramas ([`VisualObservations`]), spectrograms ([`AudioObservations`]) and targets (goal
 /// images and sounds, categories, instruction tokens); writes [`ChosenAction`]. Runs in Act,
-/// first in the step, on the observations Observe left at the end of the previous step.
+/// first in the step, on the observations Observe left at the end of the previous step. A model
+/// error is the step's failure.
 pub fn act_for_every_slot(
     mut policy: ResMut<ActivePolicy>,
     clock: Res<StepClock>,
     visual: Option<Res<VisualObservations>>,
     audio: Option<Res<AudioObservations>>,
     mut slots: Query<(&EpisodeSlot, &ActiveEpisode, &OracleHint, &mut ChosenAction)>,
-) {
+) -> AgentResult<()> {
     let policy = &mut *policy;
     let wants_observations = policy.policy.needs_observations();
     for (slot, active, hint, _) in &slots {
         let index = slot.0 as usize;
         policy.active[index] = active.current.is_some();
         if let Some(prepared) = &active.current {
-            let starts = active.started_at_step + 1 == clock.step;
+            let starts = active.is_new(&clock, StepSet::Act);
             policy.tasks[index] = prepared.episode.task;
             policy.episode_starts[index] = starts;
             policy.hints[index] = *hint;
@@ -111,7 +101,7 @@ pub fn act_for_every_slot(
                     index,
                     visual.as_deref(),
                     audio.as_deref(),
-                );
+                )?;
             }
         }
     }
@@ -132,39 +122,47 @@ pub fn act_for_every_slot(
         };
         policy
             .policy
-            .act_observing(&batch, &observations, &mut policy.actions);
+            .act_observing(&batch, &observations, &mut policy.actions)?;
     } else {
-        policy.policy.act(&batch, &mut policy.actions);
+        policy.policy.act(&batch, &mut policy.actions)?;
     }
     policy.policy_time += started.elapsed();
     policy.actions_taken += policy.active.iter().filter(|&&active| active).count() as u64;
     for (slot, _, _, mut chosen) in &mut slots {
         chosen.0 = policy.actions[slot.0 as usize];
     }
+    Ok(())
 }
 
 /// What the policy is told of `slot`'s goal: the goal image rendered and the goal sound heard
 /// when its episode started (the Observe stage before this Act), or the category or instruction.
+/// Fails when the goal image or sound is not observed (the policy's sensor check at build time
+/// makes that a bug).
 fn target_of(
     target: &TargetDescription,
     slot: usize,
     visual: Option<&VisualObservations>,
     audio: Option<&AudioObservations>,
-) -> Target {
-    match target {
+) -> AgentResult<Target> {
+    let unobserved = |what: &str| {
+        AgentError::Input(format!(
+            "slot {slot}'s target is a goal {what}, but the engine does not observe {what}s"
+        ))
+    };
+    Ok(match target {
         TargetDescription::Image { .. } => Target::Image(
             visual
-                .expect("policies reading goal images run with a renderer")
+                .ok_or_else(|| unobserved("image"))?
                 .goal_image(slot)
                 .to_vec(),
         ),
         TargetDescription::Audio { .. } => Target::Audio(
             audio
-                .expect("policies reading goal sounds run with audio")
+                .ok_or_else(|| unobserved("sound"))?
                 .goal_sound(slot)
                 .to_vec(),
         ),
         TargetDescription::Object { category } => Target::Object(*category),
         TargetDescription::Language { tokens, .. } => Target::Language(tokens.clone()),
-    }
+    })
 }

@@ -3,7 +3,7 @@
 //! for top-down maps.
 
 use std::collections::{HashMap, HashSet};
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, PoisonError};
 
 use bevy_ecs::prelude::*;
 use glam::Vec3;
@@ -16,7 +16,7 @@ use vxn_components::{
 use vxn_systems::episodes::{ActiveEpisode, PreparedEpisode, SlotOrder};
 use vxn_systems::metrics::MetricsSystems;
 use vxn_systems::render::{RenderSystems, RenderWorld, VisualObservations, panorama_strip};
-use vxn_systems::{Plugin, SimulationApp, StepClock, StepSet};
+use vxn_systems::{Plugin, SimulationApp, StepClock, StepSet, report_failure};
 
 use crate::recording::{
     EpisodeEndMessage, EpisodeRecorder, EpisodeStartMessage, RecordingError, StepMessage,
@@ -31,13 +31,13 @@ pub struct MappedEpisode {
 /// The recorder of a run and the map trajectories being collected.
 #[derive(Resource)]
 pub struct RunRecording {
-    recorder: Mutex<Option<EpisodeRecorder>>,
+    /// Behind a lock only because the MCAP writer is not `Sync`, which resources must be; the
+    /// recording systems hold the resource mutably and reach the writer with `get_mut`.
+    recorder: Mutex<EpisodeRecorder>,
     record_steps: bool,
     /// Slots `0..image_slots` have their panoramas and goal images recorded.
     image_slots: u32,
     scene_names: Vec<String>,
-    /// The first recording error; recording stops there and the run reports it at the end.
-    error: Mutex<Option<RecordingError>>,
     wanted_maps: HashSet<(Task, Split, u64)>,
     tracks: HashMap<u32, MappedEpisode>,
     /// Episodes tracked to their end, in the order they ended.
@@ -55,62 +55,57 @@ impl RunRecording {
         wanted_maps: HashSet<(Task, Split, u64)>,
     ) -> Self {
         Self {
-            recorder: Mutex::new(Some(recorder)),
+            recorder: Mutex::new(recorder),
             record_steps,
             image_slots,
             scene_names,
-            error: Mutex::new(None),
             wanted_maps,
             tracks: HashMap::new(),
             finished_maps: Vec::new(),
         }
     }
 
-    /// Closes the recording; returns the first error met while recording or closing.
-    pub fn finish(&mut self) -> Result<(), RecordingError> {
-        if let Some(error) = self.error.get_mut().expect("not poisoned").take() {
-            return Err(error);
-        }
-        match self.recorder.get_mut().expect("not poisoned").take() {
-            Some(recorder) => recorder.finish(),
-            None => Ok(()),
-        }
+    /// The writer, which only the recording systems use, one at a time. The lock is never
+    /// taken, so it cannot be poisoned.
+    fn recorder(&mut self) -> &mut EpisodeRecorder {
+        self.recorder.get_mut().unwrap_or_else(PoisonError::into_inner)
     }
 
-    fn write(&self, write: impl FnOnce(&mut EpisodeRecorder) -> Result<(), RecordingError>) {
-        let mut recorder = self.recorder.lock().expect("not poisoned");
-        let Some(open) = recorder.as_mut() else {
-            return;
-        };
-        if let Err(error) = write(open) {
-            *recorder = None;
-            self.error
-                .lock()
-                .expect("not poisoned")
-                .get_or_insert(error);
-        }
+    /// Closes the recording file; returns the maps' trajectories.
+    pub fn finish(self) -> Result<Vec<MappedEpisode>, RecordingError> {
+        self.recorder
+            .into_inner()
+            .unwrap_or_else(PoisonError::into_inner)
+            .finish()?;
+        Ok(self.finished_maps)
     }
 }
 
-/// Adds the recording systems; the [`RunRecording`] resource must be inserted first, and when it
-/// records images, the render plugin added.
-pub struct RunRecordingPlugin;
+/// Adds the recording systems for the recording it carries; when it records images, the render
+/// plugin must be added too. A recording error (a full disk, say) is the step's failure.
+pub struct RunRecordingPlugin {
+    pub recording: RunRecording,
+}
 
 impl Plugin for RunRecordingPlugin {
     fn build(self, app: &mut SimulationApp) {
+        let records_images = self.recording.image_slots > 0;
+        app.insert_resource(self.recording);
         app.add_systems(
             StepSet::Terminate,
-            record_steps_and_ends.after(MetricsSystems::Score),
+            record_steps_and_ends
+                .pipe(report_failure("run_recording::record_steps_and_ends"))
+                .after(MetricsSystems::Score),
         )
-        .add_systems(StepSet::Observe, record_starts);
-        let recording = app
-            .world
-            .get_resource::<RunRecording>()
-            .expect("the RunRecording resource is inserted before its plugin");
-        if recording.image_slots > 0 {
+        .add_systems(
+            StepSet::Observe,
+            record_starts.pipe(report_failure("run_recording::record_starts")),
+        );
+        if records_images {
             app.add_systems(
                 StepSet::Observe,
                 record_images
+                    .pipe(report_failure("run_recording::record_images"))
                     .after(RenderSystems::Panoramas)
                     .after(record_starts),
             );
@@ -137,7 +132,7 @@ pub fn record_steps_and_ends(
     slots: Query<StepView>,
     mut order: Local<SlotOrder>,
     entities: Query<(Entity, &EpisodeSlot)>,
-) {
+) -> Result<(), RecordingError> {
     let recording = &mut *recording;
     for &entity in order.of(entities.iter()) {
         let Ok((slot, active, pose, action, reward, collisions, outcome)) = slots.get(entity)
@@ -158,19 +153,20 @@ pub fn record_steps_and_ends(
                 *reward,
                 collisions.this_step,
             );
-            recording.write(|recorder| recorder.record_step(&message));
+            recording.recorder().record_step(&message)?;
         }
         if let Some(track) = recording.tracks.get_mut(&slot.0) {
             track.agent_path.push(pose.position);
         }
         if outcome.ended {
             let message = EpisodeEndMessage::new(clock.step, slot.0, episode, outcome);
-            recording.write(|recorder| recorder.record_end(&message));
+            recording.recorder().record_end(&message)?;
             if let Some(track) = recording.tracks.remove(&slot.0) {
                 recording.finished_maps.push(track);
             }
         }
     }
+    Ok(())
 }
 
 /// Reads the slots whose episode began in this step's Reset; writes episode-start records and
@@ -181,7 +177,7 @@ pub fn record_starts(
     slots: Query<(&EpisodeSlot, &ActiveEpisode)>,
     mut order: Local<SlotOrder>,
     entities: Query<(Entity, &EpisodeSlot)>,
-) {
+) -> Result<(), RecordingError> {
     let recording = &mut *recording;
     for &entity in order.of(entities.iter()) {
         let Ok((slot, active)) = slots.get(entity) else {
@@ -190,7 +186,7 @@ pub fn record_starts(
         let Some(prepared) = &active.current else {
             continue;
         };
-        if active.started_at_step != clock.step {
+        if !active.is_new(&clock, StepSet::Observe) {
             continue;
         }
         let episode = &prepared.episode;
@@ -200,7 +196,7 @@ pub fn record_starts(
             episode,
             recording.scene_names[episode.scene as usize].clone(),
         );
-        recording.write(|recorder| recorder.record_start(&message));
+        recording.recorder().record_start(&message)?;
         if recording
             .wanted_maps
             .contains(&(episode.task, episode.split, episode.id))
@@ -212,20 +208,21 @@ pub fn record_starts(
             recording.tracks.insert(slot.0, track);
         }
     }
+    Ok(())
 }
 
 /// Reads the panoramas of the slots whose images are recorded, and the goal images of the
 /// image-goal episodes they began in this step; writes them as images. Runs in Observe after
 /// rendering, and after [`record_starts`] so that a goal image follows its episode's start.
 pub fn record_images(
-    recording: Res<RunRecording>,
+    mut recording: ResMut<RunRecording>,
     render: Res<RenderWorld>,
     observations: Res<VisualObservations>,
     clock: Res<StepClock>,
     slots: Query<(&EpisodeSlot, &ActiveEpisode)>,
     mut order: Local<SlotOrder>,
     entities: Query<(Entity, &EpisodeSlot)>,
-) {
+) -> Result<(), RecordingError> {
     let mut recorded_slots = Vec::new();
     for &entity in order.of(entities.iter()) {
         let Ok((slot, active)) = slots.get(entity) else {
@@ -238,10 +235,12 @@ pub fn record_images(
             continue;
         }
         recorded_slots.push(slot.0);
-        let began_with_goal_image = active.started_at_step == clock.step
+        let began_with_goal_image = active.is_new(&clock, StepSet::Observe)
             && matches!(prepared.episode.target, TargetDescription::Image { .. });
         if began_with_goal_image && let Some(goal) = observations.goal_picture(slot.0 as usize) {
-            recording.write(|recorder| recorder.record_goal_image(clock.step, slot.0, &goal));
+            recording
+                .recorder()
+                .record_goal_image(clock.step, slot.0, &goal)?;
         }
     }
     let depth_max = render.config.depth_max;
@@ -252,5 +251,7 @@ pub fn record_images(
             (slot, strip)
         })
         .collect();
-    recording.write(|recorder| recorder.record_panoramas(clock.step, &panoramas));
+    recording
+        .recorder()
+        .record_panoramas(clock.step, &panoramas)
 }

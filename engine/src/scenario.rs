@@ -3,20 +3,19 @@
 //! errors. Relative paths are taken from the working directory. `scenarios/reference.toml` lists
 //! every key with its default and meaning.
 
-use std::fmt;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 use vxn_agents::PolicyKind;
-use vxn_components::{AgentBody, RewardWeights, Split, Task, TaskRules};
+use vxn_components::{AgentBody, ConfigChecks, ConfigError, RewardWeights, Split, Task, TaskRules};
 use vxn_systems::acoustics::AudioConfig;
 use vxn_systems::locomotion::LocomotionMode;
-
-use crate::policy_choice::PolicyChoice;
 use vxn_systems::navigation::NavigationConfig;
 use vxn_systems::render::RenderConfig;
-use vxn_systems::scene::{MAX_EXTRA_ROOMS, WorldConfig};
+use vxn_systems::scene::WorldConfig;
 use vxn_systems::tasks::EpisodeSamplingConfig;
+
+use crate::policy_choice::PolicyChoice;
 
 /// A parsed, validated scenario.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -139,40 +138,15 @@ impl Default for BenchConfig {
     }
 }
 
-/// Why a scenario could not be used: the file, the place in it and what was expected.
-#[derive(Debug)]
-pub struct ScenarioError {
-    pub file: PathBuf,
-    /// 1-based line and column, when known.
-    pub location: Option<(usize, usize)>,
-    /// Dotted key path, when known.
-    pub key: Option<String>,
-    pub message: String,
-}
-
-impl fmt::Display for ScenarioError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "scenario {}", self.file.display())?;
-        if let Some((line, column)) = self.location {
-            write!(f, ", line {line}, column {column}")?;
-        }
-        if let Some(key) = &self.key {
-            write!(f, ", key `{key}`")?;
-        }
-        write!(f, ": {}", self.message.trim_end())
-    }
-}
-
-impl std::error::Error for ScenarioError {}
+/// Why a scenario could not be used: the file, the place in it (line, column, dotted key) and
+/// what was expected.
+pub type ScenarioError = ConfigError;
 
 impl Scenario {
     /// Reads, parses and validates a scenario file.
     pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|error| ScenarioError {
-            file: path.to_path_buf(),
-            location: None,
-            key: None,
-            message: format!("cannot be read: {error}"),
+        let text = std::fs::read_to_string(path).map_err(|error| {
+            ConfigError::whole(format!("cannot be read: {error}")).in_file(path, None)
         })?;
         Self::parse(&text, path)
     }
@@ -181,21 +155,18 @@ impl Scenario {
     pub fn parse(text: &str, path: &Path) -> Result<Scenario, ScenarioError> {
         let scenario: Scenario = toml::from_str(text).map_err(|error| {
             let offset = error.span().map(|span| span.start);
-            ScenarioError {
-                file: path.to_path_buf(),
-                location: offset.map(|offset| line_and_column(text, offset)),
+            ConfigError {
+                file: None,
+                location: None,
                 key: offset.and_then(|offset| key_at(text, offset)),
                 message: error.message().to_string(),
             }
+            .in_file(path, offset.map(|offset| line_and_column(text, offset)))
         })?;
-        scenario
-            .validate()
-            .map_err(|(key, message)| ScenarioError {
-                file: path.to_path_buf(),
-                location: locate_key(text, &key),
-                key: Some(key),
-                message,
-            })?;
+        scenario.validate().map_err(|error| {
+            let location = error.key.as_deref().and_then(|key| locate_key(text, key));
+            error.in_file(path, location)
+        })?;
         Ok(scenario)
     }
 
@@ -207,51 +178,32 @@ impl Scenario {
             .unwrap_or_else(|| Path::new("runs").join(&self.name))
     }
 
-    /// Checks value ranges; on failure gives the dotted key and what was expected.
-    fn validate(&self) -> Result<(), (String, String)> {
-        let mut checks = Checks::default();
-        checks.text("name", !self.name.trim().is_empty(), "a non-empty name");
-        checks.count(
-            "run.parallel_episodes",
-            self.run.parallel_episodes,
-            1,
-            1 << 20,
-        );
-        checks.count(
-            "run.episodes_per_task",
-            self.run.episodes_per_task,
-            1,
-            1 << 24,
-        );
-        if self.run.record_images > 0 {
-            let images = self.run.record_images;
-            match &self.render {
-                None => checks.fail(
-                    "run.record_images".to_string(),
-                    format!(
-                        "expected 0 without a [render] table (images are recorded from the \
-                         rendered observations), found {images}"
-                    ),
-                ),
-                Some(render) if !render.rgb && !render.depth => checks.fail(
-                    "run.record_images".to_string(),
-                    format!(
-                        "expected 0 while [render] turns both rgb and depth off, found {images}"
-                    ),
-                ),
-                Some(_) => checks.count("run.record_images", images, 0, self.run.parallel_episodes),
-            }
+    /// Checks every table (each validates itself) and the few rules that relate two tables; on
+    /// failure gives the dotted key and what was expected.
+    fn validate(&self) -> Result<(), ConfigError> {
+        let mut checks = ConfigChecks::default();
+        checks.require("name", !self.name.trim().is_empty(), "a non-empty name");
+        checks.nested("world", self.world.validate());
+        checks.nested("navigation", self.navigation.validate(&self.agent));
+        checks.nested("agent", self.agent.validate());
+        checks.nested("rules", self.rules.validate());
+        checks.nested("reward", self.reward.validate());
+        checks.nested("episodes", self.episodes.validate());
+        if let Some(render) = &self.render {
+            checks.nested("render", render.validate());
         }
-        checks.count(
-            "bench.parallel_episodes",
-            self.bench.parallel_episodes,
-            1,
-            1 << 20,
-        );
-        checks.count("bench.steps", self.bench.steps, 1, u32::MAX);
-        checks.distinct("run.tasks", &self.run.tasks);
-        checks.distinct("run.splits", &self.run.splits);
-        checks.distinct("bench.tasks", &self.bench.tasks);
+        if let Some(audio) = &self.audio {
+            checks.nested("audio", audio.validate());
+        }
+        checks.nested("run", self.run.validate(self.render.as_ref()));
+        checks.nested("bench", self.bench.validate());
+        self.check_scene_counts(&mut checks);
+        checks.finish()
+    }
+
+    /// Train scenes are needed by any split but val_unseen and by the bench's stream; val_unseen
+    /// scenes by the val_unseen split.
+    fn check_scene_counts(&self, checks: &mut ConfigChecks) {
         let needs_train = self
             .run
             .splits
@@ -260,7 +212,7 @@ impl Scenario {
         if needs_train || !self.bench.tasks.is_empty() {
             checks.count(
                 "world.train_scenes",
-                self.world.train_scenes as u32,
+                self.world.train_scenes as u64,
                 1,
                 10_000,
             );
@@ -268,143 +220,70 @@ impl Scenario {
         if self.run.splits.contains(&Split::ValUnseen) {
             checks.count(
                 "world.val_unseen_scenes",
-                self.world.val_unseen_scenes as u32,
+                self.world.val_unseen_scenes as u64,
                 1,
                 10_000,
             );
         }
-        let house = &self.world.house;
-        checks.positive(
-            "world.house.wall_thickness",
-            house.wall_thickness,
-            0.05,
-            0.3,
-        );
-        checks.positive("world.house.wall_height", house.wall_height, 2.3, 4.0);
-        checks.positive("world.house.door_width", house.door_width, 0.8, 1.2);
-        checks.positive(
-            "world.house.furniture_density",
-            house.furniture_density,
-            0.0,
-            2.0,
+    }
+}
+
+impl RunConfig {
+    /// Checks the `[run]` table; recording images needs `render`, the scenario's `[render]`.
+    fn validate(&self, render: Option<&RenderConfig>) -> Result<(), ConfigError> {
+        let mut checks = ConfigChecks::default();
+        checks.count(
+            "parallel_episodes",
+            u64::from(self.parallel_episodes),
+            1,
+            1 << 20,
         );
         checks.count(
-            "world.house.max_extra_rooms",
-            house.max_extra_rooms as u32,
-            0,
-            MAX_EXTRA_ROOMS as u32,
+            "episodes_per_task",
+            u64::from(self.episodes_per_task),
+            1,
+            1 << 24,
         );
-        checks.count(
-            "world.house.min_extra_rooms",
-            house.min_extra_rooms as u32,
-            0,
-            house.max_extra_rooms as u32,
-        );
-        checks.positive("navigation.cell_size", self.navigation.cell_size, 0.01, 1.0);
-        checks.positive(
-            "navigation.max_climb",
-            self.navigation.max_climb,
-            0.0,
-            self.agent.height,
-        );
-        checks.positive("agent.radius", self.agent.radius, 0.01, 2.0);
-        checks.positive("agent.height", self.agent.height, 0.1, 5.0);
-        checks.positive(
-            "agent.camera_height",
-            self.agent.camera_height,
-            0.01,
-            self.agent.height.max(0.01),
-        );
-        checks.positive("agent.step_length", self.agent.step_length, 0.01, 5.0);
-        checks.positive(
-            "rules.success_distance",
-            self.rules.success_distance,
-            0.01,
-            100.0,
-        );
-        checks.count("rules.max_steps", self.rules.max_steps, 1, 1 << 24);
-        checks.finite("reward.success", self.reward.success);
-        checks.finite("reward.progress", self.reward.progress);
-        checks.finite("reward.slack", self.reward.slack);
-        checks.finite("reward.explore", self.reward.explore);
-        checks.positive("reward.explore_decay", self.reward.explore_decay, 1e-6, 1.0);
-        checks.positive("reward.voxel_size", self.reward.voxel_size, 0.1, 100.0);
-        if let Some(Err((key, message))) = self.render.as_ref().map(RenderConfig::validate) {
-            checks.fail(format!("render.{key}"), message);
-        }
-        if let Some(Err((key, message))) = self.audio.as_ref().map(AudioConfig::validate) {
-            checks.fail(format!("audio.{key}"), message);
-        }
-        if let Err((key, message)) = self.episodes.validate() {
-            checks.fail(format!("episodes.{key}"), message);
+        checks.distinct("tasks", &self.tasks);
+        checks.distinct("splits", &self.splits);
+        let images = self.record_images;
+        match render {
+            _ if images == 0 => {}
+            None => checks.fail(
+                "record_images",
+                format!(
+                    "expected 0 without a [render] table (images are recorded from the rendered \
+                     observations), found {images}"
+                ),
+            ),
+            Some(render) if !render.rgb && !render.depth => checks.fail(
+                "record_images",
+                format!("expected 0 while [render] turns both rgb and depth off, found {images}"),
+            ),
+            Some(_) => checks.count(
+                "record_images",
+                u64::from(images),
+                0,
+                u64::from(self.parallel_episodes),
+            ),
         }
         checks.finish()
     }
 }
 
-/// Collects the first failed range check.
-#[derive(Default)]
-struct Checks {
-    failure: Option<(String, String)>,
-}
-
-impl Checks {
-    fn fail(&mut self, key: String, message: String) {
-        self.failure.get_or_insert((key, message));
-    }
-
-    fn text(&mut self, key: &str, ok: bool, expected: &str) {
-        if !ok {
-            self.fail(key.to_string(), format!("expected {expected}"));
-        }
-    }
-
-    fn count(&mut self, key: &str, value: u32, min: u32, max: u32) {
-        if !(min..=max).contains(&value) {
-            self.fail(
-                key.to_string(),
-                format!("expected an integer from {min} to {max}, found {value}"),
-            );
-        }
-    }
-
-    fn positive(&mut self, key: &str, value: f32, min: f32, max: f32) {
-        if !(value.is_finite() && value >= min && value <= max) {
-            self.fail(
-                key.to_string(),
-                format!("expected a number from {min} to {max}, found {value}"),
-            );
-        }
-    }
-
-    fn finite(&mut self, key: &str, value: f32) {
-        if !value.is_finite() {
-            self.fail(
-                key.to_string(),
-                format!("expected a finite number, found {value}"),
-            );
-        }
-    }
-
-    fn distinct<T: PartialEq + fmt::Debug>(&mut self, key: &str, values: &[T]) {
-        if values.is_empty() {
-            self.fail(
-                key.to_string(),
-                "expected at least one entry, found an empty list".to_string(),
-            );
-        }
-        for (index, value) in values.iter().enumerate() {
-            if values[..index].contains(value) {
-                self.fail(
-                    key.to_string(),
-                    format!("expected each entry once, found {value:?} twice"),
-                );
-            }
-        }
-    }
-
-    fn finish(self) -> Result<(), (String, String)> {
-        self.failure.map_or(Ok(()), Err)
+impl BenchConfig {
+    /// Checks the `[bench]` table.
+    fn validate(&self) -> Result<(), ConfigError> {
+        let mut checks = ConfigChecks::default();
+        checks.count(
+            "parallel_episodes",
+            u64::from(self.parallel_episodes),
+            1,
+            1 << 20,
+        );
+        checks.count("steps", u64::from(self.steps), 1, u64::from(u32::MAX));
+        checks.distinct("tasks", &self.tasks);
+        checks.finish()
     }
 }
 

@@ -1,10 +1,11 @@
 //! Assembling a runnable engine: the world data built once per scenario (scenes, navigation grids),
-//! the slot entities, the default plugins and the policy.
+//! and [`EngineBuilder`], the one way to put a scenario, its episodes, a policy and researchers'
+//! plugins together into an initialised [`Engine`].
 
 use std::time::Instant;
 
 use rayon::prelude::*;
-use vxn_agents::{OraclePolicy, Policy, PolicyKind, RandomPolicy};
+use vxn_components::{AgentBody, ConfigError, RewardWeights, Task, TaskRules};
 use vxn_systems::acoustics::{AudioPlugin, AudioSetupError, AudioWorld};
 use vxn_systems::episodes::{ActiveEpisode, EpisodeSource, EpisodesPlugin, spawn_slots};
 use vxn_systems::locomotion::{Locomotion, LocomotionMode, LocomotionPlugin, RapierLocomotion};
@@ -13,8 +14,12 @@ use vxn_systems::navigation::{NavigationGrid, NavigationLibrary, NavigationPlugi
 use vxn_systems::render::{ObservationRenderer, RenderError, RenderPlugin, RenderWorld};
 use vxn_systems::reward::RewardPlugin;
 use vxn_systems::scene::SceneLibrary;
-use vxn_systems::{Plugin, SimulationApp, StepSet, StepTimings};
+use vxn_systems::{
+    Plugin, ScheduleError, SimulationApp, StepFailure, StepSet, StepTimings,
+};
 
+use crate::episode_sets::training_source;
+use crate::policy_choice::{PolicyChoice, PolicyError};
 use crate::policy_inference::{ActivePolicy, PolicyPlugin};
 use crate::scenario::Scenario;
 
@@ -29,78 +34,158 @@ pub struct WorldData {
 
 impl WorldData {
     /// Generates the scenario's scenes and their navigation grids (in parallel, deterministically).
-    pub fn build(scenario: &Scenario) -> WorldData {
+    pub fn build(scenario: &Scenario) -> Result<WorldData, ConfigError> {
         let started = Instant::now();
         let scenes = SceneLibrary::generate(&scenario.world, scenario.seed);
-        let grids: Vec<NavigationGrid> = scenes
+        let grids = scenes
             .scenes
             .par_iter()
             .map(|scene| NavigationGrid::from_scene(scene, &scenario.agent, &scenario.navigation))
-            .collect();
-        WorldData {
+            .collect::<Result<Vec<NavigationGrid>, ConfigError>>()
+            .map_err(|error| error.within("navigation"))?;
+        Ok(WorldData {
             scenes,
             navigation: NavigationLibrary { grids },
             build_seconds: started.elapsed().as_secs_f64(),
-        }
+        })
     }
 }
 
-/// The built-in policy of a kind, for `slots` slots.
-pub fn builtin_policy(kind: PolicyKind, slots: usize, seed: u64) -> Box<dyn Policy> {
-    match kind {
-        PolicyKind::Random => Box::new(RandomPolicy::new(slots, seed)),
-        PolicyKind::Oracle => Box::new(OraclePolicy::default()),
-    }
+/// The world every domain reads (scenes, navigation grids, the body, the rules, the reward
+/// weights, how moves are resolved), the episode slots with their source, and the plugins of the
+/// core domains: episodes, locomotion, navigation, oracle hints, reward and metrics.
+pub struct DefaultPlugins {
+    pub world: WorldData,
+    pub body: AgentBody,
+    pub rules: TaskRules,
+    pub reward: RewardWeights,
+    pub locomotion: Locomotion,
+    pub episodes: EpisodeSource,
+    pub slots: u32,
+    pub seed: u64,
 }
-
-/// The plugins every engine runs: episodes, locomotion, navigation, reward and metrics.
-pub struct DefaultPlugins;
 
 impl Plugin for DefaultPlugins {
     fn build(self, app: &mut SimulationApp) {
-        app.add_plugin(EpisodesPlugin)
+        app.insert_resource(self.body)
+            .insert_resource(self.rules)
+            .insert_resource(self.reward)
+            .insert_resource(self.locomotion)
+            .insert_resource(self.world.scenes)
+            .insert_resource(self.world.navigation)
+            .insert_resource(self.episodes)
+            .add_plugin(EpisodesPlugin)
             .add_plugin(LocomotionPlugin)
             .add_plugin(NavigationPlugin)
             .add_plugin(RewardPlugin)
             .add_plugin(MetricsPlugin);
+        spawn_slots(&mut app.world, self.slots, self.seed);
     }
-}
-
-/// What an engine is made of, besides the world data.
-pub struct EngineSettings {
-    pub slots: u32,
-    pub seed: u64,
-    pub locomotion: LocomotionMode,
-    pub source: EpisodeSource,
-    pub policy: Box<dyn Policy>,
 }
 
 /// Why an engine cannot be assembled from a scenario.
 #[derive(Debug, thiserror::Error)]
 pub enum EngineError {
+    /// A configuration value that passed parsing cannot be used to build the world.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The renderer cannot be created (for example no GPU adapter for wgpu).
     #[error(transparent)]
     Render(#[from] RenderError),
+    /// The acoustics cannot be set up (for example a sound file that cannot be read).
     #[error(transparent)]
     Audio(#[from] AudioSetupError),
+    /// The policy cannot be built or does not fit the scenario's sensors and tasks.
+    #[error(transparent)]
+    Policy(#[from] PolicyError),
+    /// The default training stream cannot be made from the scenario's train scenes.
+    #[error("the training episodes cannot be streamed")]
+    Episodes(#[source] anyhow::Error),
+    /// Two systems touch the same data unordered, or a plugin's ordering is contradictory.
+    #[error(transparent)]
+    Schedule(#[from] ScheduleError),
 }
 
-/// A simulation ready to step: the ECS app with the default plugins, the world data as resources,
-/// one entity per slot, and the policy.
-pub struct Engine {
-    pub app: SimulationApp,
+/// A plugin waiting to be added to the app, kept as its `build` call.
+type PendingPlugin = Box<dyn FnOnce(&mut SimulationApp)>;
+
+/// Puts an [`Engine`] together: [`Engine::from_scenario`], then what differs from the defaults,
+/// then [`EngineBuilder::build`], which also builds the step schedule, so an engine can never
+/// step with an unchecked schedule.
+pub struct EngineBuilder<'a> {
+    scenario: &'a Scenario,
+    world: Option<WorldData>,
+    slots: u32,
+    tasks: Vec<Task>,
+    episodes: Option<EpisodeSource>,
+    policy: PolicyChoice,
+    locomotion: LocomotionMode,
+    plugins: Vec<PendingPlugin>,
 }
 
-impl Engine {
-    /// Assembles an engine; further plugins may be added before the first step. Fails when the
-    /// scenario asks for a renderer this machine cannot provide (e.g. no GPU adapter for wgpu),
-    /// or for sounds that cannot be read.
-    pub fn new(
-        scenario: &Scenario,
-        world: WorldData,
-        settings: EngineSettings,
-    ) -> Result<Engine, EngineError> {
-        let mut app = SimulationApp::new();
-        let locomotion = match settings.locomotion {
+impl<'a> EngineBuilder<'a> {
+    /// Uses world data built already (with [`WorldData::build`] from the same scenario), for
+    /// callers that sample episode sets from it first; otherwise `build` makes it.
+    pub fn world(mut self, world: WorldData) -> Self {
+        self.world = Some(world);
+        self
+    }
+
+    /// Episode slots stepped at once (default: `run.parallel_episodes`).
+    pub fn slots(mut self, slots: u32) -> Self {
+        self.slots = slots;
+        self
+    }
+
+    /// The tasks the engine runs: those the policy must serve and the default training stream
+    /// samples (default: all four).
+    pub fn tasks(mut self, tasks: &[Task]) -> Self {
+        self.tasks = tasks.to_vec();
+        self
+    }
+
+    /// Where episodes come from (default: the training stream over the train scenes, for
+    /// [`EngineBuilder::tasks`]).
+    pub fn episodes(mut self, source: EpisodeSource) -> Self {
+        self.episodes = Some(source);
+        self
+    }
+
+    /// The acting policy (default: `run.policy`).
+    pub fn policy(mut self, policy: PolicyChoice) -> Self {
+        self.policy = policy;
+        self
+    }
+
+    /// How moves are resolved against the scene (default: `run.locomotion`).
+    pub fn locomotion(mut self, locomotion: LocomotionMode) -> Self {
+        self.locomotion = locomotion;
+        self
+    }
+
+    /// Adds a plugin (a researcher's extra reward term, a recorder) after the engine's own.
+    pub fn plugin(mut self, plugin: impl Plugin) -> Self {
+        self.plugins.push(Box::new(move |app| plugin.build(app)));
+        self
+    }
+
+    /// Assembles and initialises the engine. Fails when the scenario asks for a renderer this
+    /// machine cannot provide (e.g. no GPU adapter for wgpu), for sounds that cannot be read, for
+    /// a policy that does not fit the scenario, or when the plugins' systems cannot be ordered.
+    pub fn build(self) -> Result<Engine, EngineError> {
+        let scenario = self.scenario;
+        let world = match self.world {
+            Some(world) => world,
+            None => WorldData::build(scenario)?,
+        };
+        let episodes = match self.episodes {
+            Some(source) => source,
+            None => training_source(scenario, &world, &self.tasks).map_err(EngineError::Episodes)?,
+        };
+        let policy = self
+            .policy
+            .build(scenario, self.slots as usize, &self.tasks)?;
+        let locomotion = match self.locomotion {
             LocomotionMode::Grid => Locomotion::Grid,
             LocomotionMode::Rapier => Locomotion::Rapier(
                 world
@@ -111,40 +196,69 @@ impl Engine {
                     .collect(),
             ),
         };
+        let mut app = SimulationApp::new();
         if let Some(config) = &scenario.render {
             let renderer = ObservationRenderer::new(config.backend, &world.scenes.scenes)?;
-            app.insert_resource(RenderWorld {
-                config: config.clone(),
-                renderer,
-            })
-            .add_plugin(RenderPlugin);
+            app.add_plugin(RenderPlugin {
+                world: RenderWorld {
+                    config: config.clone(),
+                    renderer,
+                },
+            });
         }
         if let Some(config) = &scenario.audio {
-            app.insert_resource(AudioWorld::new(config, &world.scenes)?)
-                .add_plugin(AudioPlugin);
+            app.add_plugin(AudioPlugin {
+                world: AudioWorld::new(config, &world.scenes)?,
+            });
         }
-        app.insert_resource(scenario.agent.clone())
-            .insert_resource(scenario.rules.clone())
-            .insert_resource(scenario.reward.clone())
-            .insert_resource(locomotion)
-            .insert_resource(world.scenes)
-            .insert_resource(world.navigation)
-            .insert_resource(settings.source)
-            .add_plugin(DefaultPlugins)
-            .add_plugin(PolicyPlugin::new(settings.policy, settings.slots as usize));
-        spawn_slots(&mut app.world, settings.slots, settings.seed);
+        app.add_plugin(DefaultPlugins {
+            world,
+            body: scenario.agent.clone(),
+            rules: scenario.rules.clone(),
+            reward: scenario.reward.clone(),
+            locomotion,
+            episodes,
+            slots: self.slots,
+            seed: scenario.seed,
+        })
+        .add_plugin(PolicyPlugin {
+            policy,
+            slots: self.slots as usize,
+        });
+        for plugin in self.plugins {
+            plugin(&mut app);
+        }
+        app.initialize()?;
         Ok(Engine { app })
     }
+}
 
-    /// Adds a plugin (e.g. a researcher's extra reward term).
-    pub fn add_plugin(&mut self, plugin: impl Plugin) -> &mut Self {
-        self.app.add_plugin(plugin);
-        self
+/// A simulation ready to step: the ECS app with the default plugins, the world data as resources,
+/// one entity per slot, and the policy.
+pub struct Engine {
+    pub app: SimulationApp,
+}
+
+impl Engine {
+    /// A builder with the scenario's defaults: `run.parallel_episodes` slots on the training
+    /// stream of all four tasks, `run.policy` acting and `run.locomotion` moving.
+    pub fn from_scenario(scenario: &Scenario) -> EngineBuilder<'_> {
+        EngineBuilder {
+            scenario,
+            world: None,
+            slots: scenario.run.parallel_episodes,
+            tasks: Task::ALL.to_vec(),
+            episodes: None,
+            policy: scenario.run.policy.clone(),
+            locomotion: scenario.run.locomotion,
+            plugins: Vec::new(),
+        }
     }
 
-    /// Runs one step of every slot.
-    pub fn step(&mut self) {
-        self.app.step();
+    /// Runs one step of every slot; fails with the first system failure (a renderer, the
+    /// acoustics or the policy), naming the system.
+    pub fn step(&mut self) -> Result<(), StepFailure> {
+        self.app.step()
     }
 
     /// True once a fixed episode queue is used up and every slot is idle.

@@ -266,7 +266,7 @@ impl SimulationApp {
         self.world
             .schedule_scope(Step, |world, schedule| schedule.initialize(world))
             .map(|_| ())
-            .map_err(|error| ScheduleError(error.to_string()))
+            .map_err(|error| ScheduleError(format!("{error}")))
     }
 
     /// Runs one step of every slot; fails with the first [`StepFailure`] a system reported.

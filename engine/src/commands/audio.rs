@@ -1,5 +1,6 @@
 use std::f32::consts::FRAC_PI_2;
 use std::path::Path;
+use std::sync::Arc;
 
 use anyhow::Context;
 use glam::Vec3;
@@ -10,7 +11,7 @@ use vxn_systems::acoustics::{
     AcousticsConfig, AudioConfig, AudioObservations, AudioWorld, BinauralResponse, ListenerState,
     render_binaural, room_impulse_response,
 };
-use vxn_systems::episodes::ActiveEpisode;
+use vxn_systems::episodes::{ActiveEpisode, PreparedEpisode};
 use vxn_systems::navigation::{NavigationGrid, NavigationLibrary};
 use vxn_systems::render::colour_map;
 
@@ -18,6 +19,7 @@ use super::first_step_of_validation_episodes;
 use crate::maps::save_png_atomically;
 use crate::output::write_atomically;
 use crate::scenario::Scenario;
+use crate::simulation::Engine;
 
 /// How many times the heard window is repeated in each listening WAV (the window is heard in
 /// its steady state, so its repetitions join without a seam).
@@ -66,6 +68,91 @@ pub fn audio(path: &Path, output: &Path, per_task: u32) -> anyhow::Result<()> {
         .get_or_insert_with(AudioConfig::default)
         .clone();
     let mut engine = first_step_of_validation_episodes(&scenario, per_task)?;
+    let listeners = episode_listeners(&mut engine);
+    let scene_names: Vec<String> = engine
+        .app
+        .world
+        .resource::<vxn_systems::scene::SceneLibrary>()
+        .scenes
+        .iter()
+        .map(|scene| scene.name.clone())
+        .collect();
+    let mut summaries = Vec::new();
+    for (slot, prepared, listener) in &listeners {
+        let episode = &prepared.episode;
+        let name = format!("{}_{}", episode.task.name(), episode.id);
+        let spectrogram = format!("spectrogram_{name}.png");
+        let world = &mut engine.app.world;
+        let (rows, columns) = world.resource::<AudioWorld>().observer().spectrogram_shape();
+        let observations = world.resource::<AudioObservations>();
+        let picture = spectrogram_picture(observations.observation(*slot), rows, columns);
+        save_png_atomically(&picture, &output.join(&spectrogram))
+            .with_context(|| format!("writing {spectrogram}"))?;
+        let heard = Heard {
+            wav: format!("listen_{name}.wav"),
+            spectrogram: Some(spectrogram),
+            task: episode.task,
+            episode: episode.id,
+            scene: scene_names[listener.scene].clone(),
+        };
+        let mut audio = world.resource_mut::<AudioWorld>();
+        summaries.push(listen(&mut audio, &config.acoustics, listener, heard, output)?);
+    }
+    // The listening check: the first audio-goal target heard from beside it, once on the left
+    // and once on the right.
+    if let Some((_, prepared, listener)) = listeners
+        .iter()
+        .find(|(_, prepared, _)| prepared.episode.task == Task::AudioGoal)
+    {
+        let world = &mut engine.app.world;
+        let grid = world
+            .resource::<NavigationLibrary>()
+            .grid(prepared.episode.scene);
+        let beside = beside_source(world.resource::<AudioWorld>(), grid, listener);
+        for (side, turn) in [("left", -FRAC_PI_2), ("right", FRAC_PI_2)] {
+            let Some(mut beside) = beside else {
+                println!(
+                    "no navigable point with a clear line to the audio-goal target: no {side} check"
+                );
+                break;
+            };
+            beside.yaw += turn;
+            let heard = Heard {
+                wav: format!("listen_target_{side}.wav"),
+                spectrogram: None,
+                task: Task::AudioGoal,
+                episode: prepared.episode.id,
+                scene: scene_names[beside.scene].clone(),
+            };
+            let mut audio = world.resource_mut::<AudioWorld>();
+            summaries.push(listen(&mut audio, &config.acoustics, &beside, heard, output)?);
+        }
+    }
+    let Some((_, _, first)) = listeners.first() else {
+        anyhow::bail!("no slot heard anything: every episode is silent");
+    };
+    write_impulse_response(
+        engine.app.world.resource::<AudioWorld>(),
+        &config.acoustics,
+        first,
+        output,
+    )?;
+    let summary_path = output.join("listening.json");
+    write_atomically(&summary_path, &serde_json::to_vec_pretty(&summaries)?)
+        .with_context(|| format!("writing {}", summary_path.display()))?;
+    print_summaries(&summaries, output);
+    println!(
+        "{}  (the first listener's binaural response, peak-normalised; the plot shows left above \
+         right over {:.1} s)",
+        output.join("impulse_response.wav").display(),
+        config.acoustics.max_duration_seconds
+    );
+    Ok(())
+}
+
+/// Every slot that hears something after the engine's first step, in slot order, with its
+/// episode and listener.
+fn episode_listeners(engine: &mut Engine) -> Vec<(usize, Arc<PreparedEpisode>, ListenerState)> {
     let world = &mut engine.app.world;
     let mut listeners = Vec::new();
     let mut slots = world.query::<(&EpisodeSlot, &ActiveEpisode)>();
@@ -79,120 +166,71 @@ pub fn audio(path: &Path, output: &Path, per_task: u32) -> anyhow::Result<()> {
         }
     }
     listeners.sort_by_key(|(slot, _, _)| *slot);
-    let scene_names: Vec<String> = engine
-        .app
-        .world
-        .resource::<vxn_systems::scene::SceneLibrary>()
-        .scenes
-        .iter()
-        .map(|scene| scene.name.clone())
-        .collect();
-    let sample_rate = config.acoustics.sample_rate;
-    let mut summaries = Vec::new();
-    for (slot, prepared, listener) in &listeners {
-        let episode = &prepared.episode;
-        let name = format!("{}_{}", episode.task.name(), episode.id);
-        let mut audio = engine.app.world.resource_mut::<AudioWorld>();
-        let (rows, columns) = audio.observer().spectrogram_shape();
-        let heard = audio.heard_signals(listener)?;
-        let ahead = &heard[0];
-        let wav = format!("listen_{name}.wav");
-        write_stereo_wav(
-            &output.join(&wav),
-            &ahead.left.repeat(LISTENING_REPEATS),
-            &ahead.right.repeat(LISTENING_REPEATS),
-            sample_rate,
-        )?;
-        let sound = audio
+    listeners
+}
+
+/// What a listening summary says of whom it heard, besides the cues measured.
+struct Heard {
+    wav: String,
+    spectrogram: Option<String>,
+    task: Task,
+    episode: u64,
+    scene: String,
+}
+
+/// Writes what `listener` hears facing its heading as `heard.wav` (the window repeated) and
+/// measures where the source is and the cues of its sound.
+fn listen(
+    audio: &mut AudioWorld,
+    acoustics: &AcousticsConfig,
+    listener: &ListenerState,
+    heard: Heard,
+    output: &Path,
+) -> anyhow::Result<ListeningSummary> {
+    let signals = audio.heard_signals(listener)?;
+    let ahead = &signals[0];
+    write_stereo_wav(
+        &output.join(&heard.wav),
+        &ahead.left.repeat(LISTENING_REPEATS),
+        &ahead.right.repeat(LISTENING_REPEATS),
+        acoustics.sample_rate,
+    )?;
+    let (first_level, first_lead) = first_arrival_cues(audio, acoustics, listener);
+    Ok(ListeningSummary {
+        wav: heard.wav,
+        spectrogram: heard.spectrogram,
+        task: heard.task.name(),
+        episode: heard.episode,
+        scene: heard.scene,
+        sound: audio
             .sounds()
             .sound(listener.sound)
-            .map_or_else(String::new, |sound| sound.name.clone());
-        let line_of_sight = has_line_of_sight(&audio, listener);
-        let (first_level, first_lead) = first_arrival_cues(&audio, &config.acoustics, listener);
-        let observations = engine.app.world.resource::<AudioObservations>();
-        let spectrogram = format!("spectrogram_{name}.png");
-        let picture = spectrogram_picture(observations.observation(*slot), rows, columns);
-        save_png_atomically(&picture, &output.join(&spectrogram))
-            .with_context(|| format!("writing {spectrogram}"))?;
-        summaries.push(ListeningSummary {
-            wav,
-            spectrogram: Some(spectrogram),
-            task: episode.task.name(),
-            episode: episode.id,
-            scene: scene_names[listener.scene].clone(),
-            sound,
-            source_azimuth_degrees: azimuth_degrees(listener),
-            source_distance_metres: listener.source.distance(listener.position),
-            line_of_sight,
-            left_over_right_db: level_difference_db(ahead),
-            first_arrival_left_over_right_db: first_level,
-            first_arrival_left_lead_ms: first_lead,
-        });
-    }
-    // The listening check: the first audio-goal target heard from beside it, once on the left
-    // and once on the right.
-    if let Some((_, prepared, listener)) = listeners
-        .iter()
-        .find(|(_, prepared, _)| prepared.episode.task == Task::AudioGoal)
-    {
-        let navigation = engine.app.world.resource::<NavigationLibrary>();
-        let grid = navigation.grid(prepared.episode.scene);
-        let audio = engine.app.world.resource::<AudioWorld>();
-        let beside = beside_source(audio, grid, listener);
-        for (side, turn) in [("left", -FRAC_PI_2), ("right", FRAC_PI_2)] {
-            let Some(mut beside) = beside else {
-                println!(
-                    "no navigable point with a clear line to the audio-goal target: no {side} check"
-                );
-                break;
-            };
-            beside.yaw += turn;
-            let mut audio = engine.app.world.resource_mut::<AudioWorld>();
-            let heard = audio.heard_signals(&beside)?;
-            let (first_level, first_lead) = first_arrival_cues(&audio, &config.acoustics, &beside);
-            let wav = format!("listen_target_{side}.wav");
-            write_stereo_wav(
-                &output.join(&wav),
-                &heard[0].left.repeat(LISTENING_REPEATS),
-                &heard[0].right.repeat(LISTENING_REPEATS),
-                sample_rate,
-            )?;
-            summaries.push(ListeningSummary {
-                wav,
-                spectrogram: None,
-                task: Task::AudioGoal.name(),
-                episode: prepared.episode.id,
-                scene: scene_names[beside.scene].clone(),
-                sound: audio
-                    .sounds()
-                    .sound(beside.sound)
-                    .map_or_else(String::new, |sound| sound.name.clone()),
-                source_azimuth_degrees: azimuth_degrees(&beside),
-                source_distance_metres: beside.source.distance(beside.position),
-                line_of_sight: has_line_of_sight(&audio, &beside),
-                left_over_right_db: level_difference_db(&heard[0]),
-                first_arrival_left_over_right_db: first_level,
-                first_arrival_left_lead_ms: first_lead,
-            });
-        }
-    }
-    let Some((_, _, first)) = listeners.first() else {
-        anyhow::bail!("no slot heard anything: every episode is silent");
-    };
-    let audio = engine.app.world.resource::<AudioWorld>();
-    let ear = audio.observer().grid().ear(first.position);
+            .map_or_else(String::new, |sound| sound.name.clone()),
+        source_azimuth_degrees: azimuth_degrees(listener),
+        source_distance_metres: listener.source.distance(listener.position),
+        line_of_sight: has_line_of_sight(audio, listener),
+        left_over_right_db: level_difference_db(ahead),
+        first_arrival_left_over_right_db: first_level,
+        first_arrival_left_lead_ms: first_lead,
+    })
+}
+
+/// Writes `listener`'s binaural room impulse response, peak-normalised, as
+/// `impulse_response.wav` and its plot as `impulse_response.png`.
+fn write_impulse_response(
+    audio: &AudioWorld,
+    acoustics: &AcousticsConfig,
+    listener: &ListenerState,
+    output: &Path,
+) -> anyhow::Result<()> {
+    let ear = audio.observer().grid().ear(listener.position);
     let response = room_impulse_response(
-        &audio.scenes()[first.scene],
-        &config.acoustics,
-        first.source,
+        &audio.scenes()[listener.scene],
+        acoustics,
+        listener.source,
         ear,
     );
-    let binaural = render_binaural(
-        &response,
-        first.yaw,
-        &config.acoustics,
-        audio.observer().head(),
-    );
+    let binaural = render_binaural(&response, listener.yaw, acoustics, audio.observer().head());
     let peak = binaural
         .left
         .iter()
@@ -203,17 +241,18 @@ pub fn audio(path: &Path, output: &Path, per_task: u32) -> anyhow::Result<()> {
         &output.join("impulse_response.wav"),
         &normalised(&binaural.left),
         &normalised(&binaural.right),
-        sample_rate,
+        acoustics.sample_rate,
     )?;
     save_png_atomically(
         &impulse_response_plot(&binaural, peak),
         &output.join("impulse_response.png"),
     )
-    .context("writing impulse_response.png")?;
-    let summary_path = output.join("listening.json");
-    write_atomically(&summary_path, &serde_json::to_vec_pretty(&summaries)?)
-        .with_context(|| format!("writing {}", summary_path.display()))?;
-    for summary in &summaries {
+    .context("writing impulse_response.png")
+}
+
+/// One line per summary: the WAV, where its source is and the cues a listener checks.
+fn print_summaries(summaries: &[ListeningSummary], output: &Path) {
+    for summary in summaries {
         println!(
             "{}  {} from {:.0}° ({}), {:.1} m{}; left ear {:+.1} dB over right, first arrival \
              {:+.1} dB and {:+.2} ms ahead",
@@ -236,13 +275,6 @@ pub fn audio(path: &Path, output: &Path, per_task: u32) -> anyhow::Result<()> {
             summary.first_arrival_left_lead_ms,
         );
     }
-    println!(
-        "{}  (the first listener's binaural response, peak-normalised; the plot shows left above \
-         right over {:.1} s)",
-        output.join("impulse_response.wav").display(),
-        config.acoustics.max_duration_seconds
-    );
-    Ok(())
 }
 
 /// Writes a 16-bit stereo WAV, clipping to [−1, 1], under a temporary name first.

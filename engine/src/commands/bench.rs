@@ -1,6 +1,6 @@
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use serde::Serialize;
@@ -17,7 +17,7 @@ use vxn_agents::vienna::ModuleTimings;
 use crate::episode_sets::{repeating_each_slot, training_source};
 use crate::policy_inference::ActivePolicy;
 use crate::scenario::Scenario;
-use crate::simulation::{Engine, EngineSettings, WorldData};
+use crate::simulation::{Engine, WorldData};
 
 /// What `vxn-engine bench` measures.
 #[derive(Debug, Serialize)]
@@ -98,49 +98,40 @@ pub fn bench(path: &Path, json: bool) -> anyhow::Result<()> {
 /// Builds the world and an engine on streamed training episodes, warms up, then measures.
 pub fn measure(scenario: &Scenario) -> anyhow::Result<BenchReport> {
     let config = &scenario.bench;
-    let world = WorldData::build(scenario);
+    let world = WorldData::build(scenario)?;
     let world_build_seconds = world.build_seconds;
     let engine_started = Instant::now();
     let mut source = training_source(scenario, &world, &config.tasks)?;
     if config.repeat_episodes {
         source = repeating_each_slot(source, scenario.seed);
     }
-    let slots = config.parallel_episodes;
-    let policy = config
-        .policy
-        .build(scenario, slots as usize, &config.tasks)?;
-    let mut engine = Engine::new(
-        scenario,
-        world,
-        EngineSettings {
-            slots,
-            seed: scenario.seed,
-            locomotion: config.locomotion,
-            source,
-            policy,
-        },
-    )?;
-    engine.app.initialize().map_err(anyhow::Error::msg)?;
+    let mut engine = Engine::from_scenario(scenario)
+        .world(world)
+        .slots(config.parallel_episodes)
+        .tasks(&config.tasks)
+        .episodes(source)
+        .policy(config.policy.clone())
+        .locomotion(config.locomotion)
+        .build()?;
     let engine_build_seconds = engine_started.elapsed().as_secs_f64();
-    engine.step();
+    engine.step()?;
     let audio_cold_start_seconds = audio_totals(&engine).map(|(_, seconds)| seconds);
     for _ in 1..config.warmup_steps.max(1) {
-        engine.step();
+        engine.step()?;
     }
     engine.clear_timings();
-    let (steps_before, episodes_before) = (engine.agent_steps(), engine.metrics().episodes());
-    let render_before = render_totals(&engine);
-    let audio_before = audio_totals(&engine);
-    let policy_before = policy_totals(&engine);
+    let before = Counters::read(&engine);
     let started = Instant::now();
     for _ in 0..config.steps {
-        engine.step();
+        engine.step()?;
     }
     let seconds = started.elapsed().as_secs_f64();
-    let agent_steps = engine.agent_steps() - steps_before;
-    let episodes = engine.metrics().episodes() - episodes_before;
-    let rendering = render_before
-        .zip(render_totals(&engine))
+    let after = Counters::read(&engine);
+    let agent_steps = after.agent_steps - before.agent_steps;
+    let episodes = after.episodes - before.episodes;
+    let rendering = before
+        .render
+        .zip(after.render)
         .map(|(before, after)| {
             let seconds = (after.2 - before.2).max(1e-9);
             (
@@ -148,50 +139,16 @@ pub fn measure(scenario: &Scenario) -> anyhow::Result<BenchReport> {
                 (after.1 - before.1) as f64 / seconds,
             )
         });
-    let audio = match (
-        audio_cold_start_seconds,
-        audio_before,
-        audio_totals(&engine),
-    ) {
+    let audio = match (audio_cold_start_seconds, before.audio, after.audio) {
         (Some(cold_start), Some(before), Some(after)) => {
-            let (rirs_per_s, batched_rirs_per_s) = measure_responses(&engine);
-            Some(AudioBenchReport {
-                rirs_per_s,
-                batched_rirs_per_s,
-                audio_agent_steps_per_s: (after.0 - before.0) as f64
-                    / (after.1 - before.1).max(1e-9),
-                audio_cold_start_seconds: cold_start,
-                audio_cache_bytes: engine
-                    .app
-                    .world
-                    .resource::<AudioWorld>()
-                    .observer()
-                    .cache_usage()
-                    .0,
-            })
+            Some(audio_report(&engine, cold_start, before, after))
         }
         _ => None,
     };
-    let inference = policy_before.map(|(time_before, timings_before)| {
-        let (time_after, timings_after) =
-            policy_totals(&engine).expect("the policy is the same network");
-        let policy_seconds_per_step_by_module = timings_after
-            .parts()
-            .into_iter()
-            .zip(timings_before.parts())
-            .map(|((name, after), (_, before))| {
-                (
-                    name,
-                    (after - before).as_secs_f64() / f64::from(config.steps),
-                )
-            })
-            .collect();
-        InferenceBenchReport {
-            policy_agent_steps_per_s: agent_steps as f64
-                / (time_after - time_before).as_secs_f64().max(1e-9),
-            policy_seconds_per_step_by_module,
-        }
-    });
+    let inference = before
+        .policy
+        .zip(after.policy)
+        .map(|(before, after)| inference_report(before, after, agent_steps, config.steps));
     let seconds_per_step_by_set = engine
         .set_timings()
         .into_iter()
@@ -199,7 +156,7 @@ pub fn measure(scenario: &Scenario) -> anyhow::Result<BenchReport> {
         .collect();
     Ok(BenchReport {
         scenario: scenario.name.clone(),
-        agents: slots,
+        agents: config.parallel_episodes,
         policy: config.policy.to_string(),
         threads: bevy_tasks::ComputeTaskPool::get().thread_num(),
         steps: config.steps,
@@ -219,6 +176,72 @@ pub fn measure(scenario: &Scenario) -> anyhow::Result<BenchReport> {
     })
 }
 
+/// What the bench reads off an engine before and after the measured steps.
+struct Counters {
+    agent_steps: u64,
+    episodes: u64,
+    render: Option<(u64, u64, f64)>,
+    audio: Option<(u64, f64)>,
+    policy: Option<(Duration, ModuleTimings)>,
+}
+
+impl Counters {
+    fn read(engine: &Engine) -> Self {
+        Self {
+            agent_steps: engine.agent_steps(),
+            episodes: engine.metrics().episodes(),
+            render: render_totals(engine),
+            audio: audio_totals(engine),
+            policy: policy_totals(engine),
+        }
+    }
+}
+
+/// The acoustics' figures: responses per second, observations per second of observing time
+/// between `before` and `after` (listener observations, seconds), the cold start and the cache.
+fn audio_report(
+    engine: &Engine,
+    cold_start_seconds: f64,
+    before: (u64, f64),
+    after: (u64, f64),
+) -> AudioBenchReport {
+    let (rirs_per_s, batched_rirs_per_s) = measure_responses(engine);
+    AudioBenchReport {
+        rirs_per_s,
+        batched_rirs_per_s,
+        audio_agent_steps_per_s: (after.0 - before.0) as f64 / (after.1 - before.1).max(1e-9),
+        audio_cold_start_seconds: cold_start_seconds,
+        audio_cache_bytes: engine
+            .app
+            .world
+            .resource::<AudioWorld>()
+            .observer()
+            .cache_usage()
+            .0,
+    }
+}
+
+/// The policy's figures between `before` and `after` (its own time, per-module times) over
+/// `steps` steps of `agent_steps` agent-steps.
+fn inference_report(
+    (time_before, timings_before): (Duration, ModuleTimings),
+    (time_after, timings_after): (Duration, ModuleTimings),
+    agent_steps: u64,
+    steps: u32,
+) -> InferenceBenchReport {
+    let policy_seconds_per_step_by_module = timings_after
+        .parts()
+        .into_iter()
+        .zip(timings_before.parts())
+        .map(|((name, after), (_, before))| (name, (after - before).as_secs_f64() / f64::from(steps)))
+        .collect();
+    InferenceBenchReport {
+        policy_agent_steps_per_s: agent_steps as f64
+            / (time_after - time_before).as_secs_f64().max(1e-9),
+        policy_seconds_per_step_by_module,
+    }
+}
+
 /// Rays cast, sub-views rendered and seconds spent rendering so far, when the engine renders.
 fn render_totals(engine: &Engine) -> Option<(u64, u64, f64)> {
     let observations = engine.app.world.get_resource::<VisualObservations>()?;
@@ -230,7 +253,7 @@ fn render_totals(engine: &Engine) -> Option<(u64, u64, f64)> {
 }
 
 /// The policy's time and per-module times so far, when it is a VIENNA network.
-fn policy_totals(engine: &Engine) -> Option<(std::time::Duration, ModuleTimings)> {
+fn policy_totals(engine: &Engine) -> Option<(Duration, ModuleTimings)> {
     let policy = engine.app.world.resource::<ActivePolicy>();
     let timings = policy.policy().module_timings()?;
     Some((policy.policy_time, timings))

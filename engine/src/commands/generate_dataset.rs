@@ -15,7 +15,7 @@ pub fn generate_dataset(path: &Path, output: &Path, episodes: u32) -> anyhow::Re
     if episodes == 0 {
         anyhow::bail!("--episodes must be at least 1");
     }
-    let world = WorldData::build(&scenario);
+    let world = WorldData::build(&scenario)?;
     let names = scene_names(&world);
     for split in [Split::ValSeen, Split::ValUnseen] {
         for task in Task::ALL {

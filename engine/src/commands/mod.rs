@@ -12,8 +12,9 @@ use vxn_components::{Split, Task};
 use vxn_systems::episodes::{EpisodeQueue, EpisodeSource};
 
 use crate::episode_sets::{prepare_episodes, sample_episode_set};
+use crate::policy_choice::PolicyChoice;
 use crate::scenario::Scenario;
-use crate::simulation::{Engine, EngineSettings, WorldData, builtin_policy};
+use crate::simulation::{Engine, WorldData};
 
 pub use agent_info::agent_info;
 pub use audio::audio;
@@ -25,7 +26,7 @@ pub use run::{RunOverrides, RunReport, evaluate, run};
 /// An engine that has stepped once over `per_task` val_seen episodes of every task, one slot
 /// each (random policy): every slot's episode has started and been observed.
 fn first_step_of_validation_episodes(scenario: &Scenario, per_task: u32) -> anyhow::Result<Engine> {
-    let world = WorldData::build(scenario);
+    let world = WorldData::build(scenario)?;
     let mut episodes = Vec::new();
     for task in Task::ALL {
         episodes.extend(sample_episode_set(
@@ -37,17 +38,13 @@ fn first_step_of_validation_episodes(scenario: &Scenario, per_task: u32) -> anyh
         )?);
     }
     let prepared = prepare_episodes(episodes, scenario.agent.step_length);
-    let slots = prepared.len() as u32;
-    let settings = EngineSettings {
-        slots,
-        seed: scenario.seed,
-        locomotion: scenario.run.locomotion,
-        source: EpisodeSource::Queue(EpisodeQueue::new(prepared)),
-        policy: builtin_policy(PolicyKind::Random, slots as usize, scenario.seed),
-    };
-    let mut engine = Engine::new(scenario, world, settings)?;
-    engine.app.initialize().map_err(anyhow::Error::msg)?;
-    engine.step();
+    let mut engine = Engine::from_scenario(scenario)
+        .world(world)
+        .slots(prepared.len() as u32)
+        .episodes(EpisodeSource::Queue(EpisodeQueue::new(prepared)))
+        .policy(PolicyChoice::Builtin(PolicyKind::Random))
+        .build()?;
+    engine.step()?;
     Ok(engine)
 }
 

@@ -14,9 +14,9 @@ use crate::maps::{MapEpisode, draw_top_down_map, save_png_atomically};
 use crate::output::write_atomically;
 use crate::policy_choice::PolicyChoice;
 use crate::recording::EpisodeRecorder;
-use crate::run_recording::{RunRecording, RunRecordingPlugin};
+use crate::run_recording::{MappedEpisode, RunRecording, RunRecordingPlugin};
 use crate::scenario::Scenario;
-use crate::simulation::{Engine, EngineSettings, WorldData};
+use crate::simulation::{Engine, WorldData};
 
 /// Command-line values that replace the scenario's.
 #[derive(Debug, Default)]
@@ -57,7 +57,7 @@ pub fn run(path: &Path, overrides: RunOverrides) -> anyhow::Result<()> {
 /// Runs the evaluation and writes every output; returns the report it wrote.
 pub fn evaluate(scenario: &Scenario, output: &Path) -> anyhow::Result<RunReport> {
     let started = Instant::now();
-    let world = WorldData::build(scenario);
+    let world = WorldData::build(scenario)?;
     let mut episodes = Vec::new();
     let mut wanted_maps = HashSet::new();
     for &split in &scenario.run.splits {
@@ -86,29 +86,20 @@ pub fn evaluate(scenario: &Scenario, output: &Path) -> anyhow::Result<RunReport>
     let recording_path = output.join("episodes.mcap");
     let recorder = EpisodeRecorder::create(&recording_path)
         .with_context(|| format!("creating {}", recording_path.display()))?;
-    let mut engine = Engine::new(
-        scenario,
-        world,
-        EngineSettings {
-            slots,
-            seed: scenario.seed,
-            locomotion: scenario.run.locomotion,
-            source: EpisodeSource::Queue(EpisodeQueue::new(prepared)),
-            policy: scenario
-                .run
-                .policy
-                .build(scenario, slots as usize, &scenario.run.tasks)?,
-        },
-    )?;
-    engine.app.insert_resource(RunRecording::new(
+    let recording = RunRecording::new(
         recorder,
         scenario.run.record_steps,
         scenario.run.record_images,
         scene_names,
         wanted_maps,
-    ));
-    engine.add_plugin(RunRecordingPlugin);
-    engine.app.initialize().map_err(anyhow::Error::msg)?;
+    );
+    let mut engine = Engine::from_scenario(scenario)
+        .world(world)
+        .slots(slots)
+        .tasks(&scenario.run.tasks)
+        .episodes(EpisodeSource::Queue(EpisodeQueue::new(prepared)))
+        .plugin(RunRecordingPlugin { recording })
+        .build()?;
 
     let progress = ProgressBar::new(total).with_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} episodes  {msg}")
@@ -116,18 +107,17 @@ pub fn evaluate(scenario: &Scenario, output: &Path) -> anyhow::Result<RunReport>
     );
     let stepping = Instant::now();
     while !engine.is_finished() {
-        engine.step();
+        engine.step()?;
         progress.set_position(engine.metrics().episodes());
         let rate = engine.agent_steps() as f64 / stepping.elapsed().as_secs_f64().max(1e-9);
         progress.set_message(format!("{rate:.0} agent-steps/s"));
     }
     progress.finish_and_clear();
-    let mut recording = engine
+    let finished_maps = engine
         .app
         .world
         .remove_resource::<RunRecording>()
-        .expect("inserted above");
-    recording
+        .expect("the recording plugin inserted it, and nothing removes it")
         .finish()
         .with_context(|| format!("writing {}", recording_path.display()))?;
 
@@ -141,7 +131,7 @@ pub fn evaluate(scenario: &Scenario, output: &Path) -> anyhow::Result<RunReport>
     let json = serde_json::to_string_pretty(&report)? + "\n";
     write_atomically(&report_path, json.as_bytes())
         .with_context(|| format!("writing {}", report_path.display()))?;
-    write_maps(&engine, &recording, &output.join("maps"))?;
+    write_maps(&engine, &finished_maps, &output.join("maps"))?;
     eprintln!(
         "{} episodes, {} agent-steps in {:.1} s",
         engine.metrics().episodes(),
@@ -152,7 +142,11 @@ pub fn evaluate(scenario: &Scenario, output: &Path) -> anyhow::Result<RunReport>
 }
 
 /// Draws one top-down map per tracked episode: `maps/{task}_{split}_{episode id}.png`.
-fn write_maps(engine: &Engine, recording: &RunRecording, directory: &Path) -> anyhow::Result<()> {
+fn write_maps(
+    engine: &Engine,
+    finished_maps: &[MappedEpisode],
+    directory: &Path,
+) -> anyhow::Result<()> {
     let scenes = engine
         .app
         .world
@@ -161,7 +155,7 @@ fn write_maps(engine: &Engine, recording: &RunRecording, directory: &Path) -> an
         .app
         .world
         .resource::<vxn_systems::navigation::NavigationLibrary>();
-    for mapped in &recording.finished_maps {
+    for mapped in finished_maps {
         let episode = &mapped.prepared.episode;
         let grid = navigation.grid(episode.scene);
         let navigable = |point: Vec2| grid.is_navigable(point);

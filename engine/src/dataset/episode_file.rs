@@ -345,6 +345,19 @@ impl FileWriter<'_> {
             reference_path: None,
             instruction: None,
         };
+        self.write_task_fields(&field, episode, &mut json)?;
+        Ok(json)
+    }
+
+    /// Fills the fields of `json` that only `episode`'s task has: its goals, the goal image's
+    /// pose, the goal sound, the object category, or the route and its instruction.
+    fn write_task_fields(
+        &self,
+        field: &str,
+        episode: &Episode,
+        json: &mut EpisodeJson,
+    ) -> Result<(), DatasetError> {
+        let file = self.file;
         match (file.task, &episode.goal, &episode.target) {
             (
                 Task::ImageGoal,
@@ -417,12 +430,12 @@ impl FileWriter<'_> {
             }
             (task, _, _) => {
                 return Err(self.invalid(
-                    &field,
+                    field,
                     format!("a {} episode needs {}", task.name(), task_shape(task)),
                 ));
             }
         }
-        Ok(json)
+        Ok(())
     }
 
     fn goals_by_category(&self) -> Result<BTreeMap<String, Vec<ObjectGoalJson>>, DatasetError> {
