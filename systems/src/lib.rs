@@ -4,9 +4,11 @@
 pub mod acoustics;
 pub mod app;
 pub mod episodes;
+pub mod geometry;
 pub mod locomotion;
 pub mod metrics;
 pub mod navigation;
+pub mod oracle;
 pub mod render;
 pub mod reward;
 pub mod scene;

@@ -3,21 +3,18 @@ use std::sync::Arc;
 use bevy_ecs::prelude::*;
 use bevy_ecs::query::QueryData;
 use bevy_ecs::system::SystemParam;
-use vxn_components::{
-    AgentPose, Collisions, EpisodeOutcome, EpisodeProgress, EpisodeSlot, GoalDistance,
-    RewardWeights, TaskRules, VisitedVoxels,
-};
+use vxn_components::{EpisodeOutcome, EpisodeSlot};
 
 use super::{ActiveEpisode, EpisodeSource, PreparedEpisode, SlotOrder, SlotRandom};
 use crate::navigation::NavigationLibrary;
-use crate::reward::voxel_of;
 use crate::scene::SceneLibrary;
 use crate::{Plugin, SimulationApp, StepClock, StepSet};
 
 /// The systems of the episode lifecycle.
 #[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum EpisodeSystems {
-    /// Gives ended (and never started) slots their next episode.
+    /// Gives ended (and never started) slots their next episode. Every domain puts its own
+    /// components at the new episode's start in its own reset set, ordered after this one.
     Reset,
 }
 
@@ -27,6 +24,10 @@ pub enum EpisodeSystems {
 /// that episode's reward and its [`EpisodeOutcome`], while the pose, distances and observations that
 /// follow already belong to the new episode. `EpisodeOutcome` keeps the finished episode's terminal
 /// values until the next step's Terminate set rewrites it.
+///
+/// This plugin only hands out episodes ([`ActiveEpisode`]); locomotion, navigation and reward reset
+/// the pose, distances, progress, collisions and visited voxels they own, in their own sets after
+/// [`EpisodeSystems::Reset`].
 pub struct EpisodesPlugin;
 
 impl Plugin for EpisodesPlugin {
@@ -43,12 +44,10 @@ impl Plugin for EpisodesPlugin {
 pub struct EpisodeContext<'w> {
     pub scenes: Res<'w, SceneLibrary>,
     pub navigation: Res<'w, NavigationLibrary>,
-    pub rules: Res<'w, TaskRules>,
-    pub weights: Res<'w, RewardWeights>,
     pub clock: Res<'w, StepClock>,
 }
 
-/// Everything a reset rewrites in one slot.
+/// What handing out an episode reads and rewrites in one slot.
 #[derive(QueryData)]
 #[query_data(mutable)]
 pub struct SlotState {
@@ -56,19 +55,15 @@ pub struct SlotState {
     outcome: &'static EpisodeOutcome,
     active: &'static mut ActiveEpisode,
     random: &'static mut SlotRandom,
-    pose: &'static mut AgentPose,
-    distance: &'static mut GoalDistance,
-    progress: &'static mut EpisodeProgress,
-    collisions: &'static mut Collisions,
-    visited: &'static mut VisitedVoxels,
 }
 
 /// Starts the next episode in every slot whose episode ended this step or that has none yet.
 ///
-/// Reads [`EpisodeOutcome`] (written by Terminate) and the [`EpisodeSource`]; writes every per-slot
-/// component of the new episode. Runs in Reset, after Terminate has scored the old episode and before
-/// Observe looks at the new one. A stream samples in parallel, each slot from its own random
-/// stream; a queue is popped in slot order so the assignment does not depend on thread count.
+/// Reads [`EpisodeOutcome`] (written by Terminate) and the [`EpisodeSource`]; writes
+/// [`ActiveEpisode`] and draws from [`SlotRandom`]. Runs in Reset, after Terminate has scored the
+/// old episode and before the domains' reset sets put their components at the new episode's start.
+/// A stream samples in parallel, each slot from its own random stream; a queue is popped in slot
+/// order so the assignment does not depend on thread count.
 pub fn reset_ended_episodes(
     mut source: ResMut<EpisodeSource>,
     context: EpisodeContext,
@@ -79,15 +74,13 @@ pub fn reset_ended_episodes(
     let EpisodeContext {
         scenes,
         navigation,
-        rules,
-        weights,
         clock,
     } = context;
     let needs_episode = |state: &SlotStateItem| {
         state.outcome.ended || (state.active.current.is_none() && state.active.started_count == 0)
     };
     let start = |prepared: Arc<PreparedEpisode>, state: &mut SlotStateItem| {
-        begin_episode(prepared, state, &navigation, &rules, &weights, clock.step);
+        begin_episode(prepared, state, clock.step);
     };
     match source.as_mut() {
         EpisodeSource::Stream(sampler) => {
@@ -123,45 +116,21 @@ pub fn reset_ended_episodes(
     }
 }
 
-/// Puts a slot at the start of `prepared`.
-fn begin_episode(
-    prepared: Arc<PreparedEpisode>,
-    state: &mut SlotStateItem,
-    navigation: &NavigationLibrary,
-    rules: &TaskRules,
-    weights: &RewardWeights,
-    step: u64,
-) {
-    let episode = &prepared.episode;
-    let grid = navigation.grid(episode.scene);
-    let start = episode.start_position;
-    let start_distance = prepared
-        .goal_field
-        .distance(grid, glam::Vec2::new(start.x, start.z))
-        .unwrap_or(episode.geodesic_distance);
-    *state.pose = AgentPose::at_start(start, episode.start_yaw);
-    *state.distance = GoalDistance {
-        current: start_distance,
-        previous: start_distance,
-    };
-    let progress = &mut state.progress;
-    progress.steps = 0;
-    progress.path_length = 0.0;
-    progress.stopped = false;
-    progress.reached_goal = start_distance <= rules.success_distance;
-    progress.trajectory.clear();
-    if prepared.has_reference_path() {
-        progress.trajectory.push(start);
-    }
-    // The ended episode's last reward and collision flag stay readable until the next step.
-    state.collisions.in_episode = 0;
-    state.visited.voxels.clear();
-    state
-        .visited
-        .voxels
-        .push(voxel_of(start, weights.voxel_size));
-    state.visited.entered_new = false;
+/// Makes `prepared` the slot's current episode, begun in step `step`.
+fn begin_episode(prepared: Arc<PreparedEpisode>, state: &mut SlotStateItem, step: u64) {
     state.active.current = Some(prepared);
     state.active.started_at_step = step;
     state.active.started_count += 1;
+}
+
+/// The episode `active` began in this step's Reset, if it began one: what the domains' reset
+/// systems (in Reset, after [`EpisodeSystems::Reset`]) put their components at the start of.
+pub fn episode_started_this_step<'a>(
+    active: &'a ActiveEpisode,
+    clock: &StepClock,
+) -> Option<&'a PreparedEpisode> {
+    if !active.is_new(clock, StepSet::Reset) {
+        return None;
+    }
+    active.current.as_deref()
 }

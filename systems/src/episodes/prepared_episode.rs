@@ -3,7 +3,7 @@ use std::sync::Arc;
 use glam::Vec3;
 use vxn_components::{Episode, TargetDescription};
 
-use crate::metrics::resample_path;
+use crate::geometry::resample_path;
 use crate::navigation::GeodesicField;
 
 /// An episode ready to be stepped: the episode itself plus what measuring it needs.

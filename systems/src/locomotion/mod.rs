@@ -6,5 +6,7 @@ mod plugin;
 mod rapier_locomotion;
 
 pub use grid_locomotion::{MoveOutcome, move_on_grid};
-pub use plugin::{Locomotion, LocomotionMode, LocomotionPlugin, LocomotionSystems, move_agents};
+pub use plugin::{
+    Locomotion, LocomotionMode, LocomotionPlugin, LocomotionSystems, move_agents, reset_agent_poses,
+};
 pub use rapier_locomotion::RapierLocomotion;

@@ -6,9 +6,9 @@ use vxn_components::{
 };
 
 use super::{MoveOutcome, RapierLocomotion, move_on_grid};
-use crate::episodes::ActiveEpisode;
-use crate::navigation::{NavigationGrid, NavigationLibrary};
-use crate::{Plugin, SimulationApp, StepSet};
+use crate::episodes::{ActiveEpisode, EpisodeSystems, episode_started_this_step};
+use crate::navigation::{NavigationGrid, NavigationLibrary, NavigationSystems};
+use crate::{Plugin, SimulationApp, StepClock, StepSet};
 
 /// How moves are resolved against the scene.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -53,14 +53,28 @@ impl Locomotion {
 pub enum LocomotionSystems {
     /// Applies every slot's chosen action.
     Move,
+    /// Puts the agents of new episodes at their start (Reset).
+    Reset,
 }
 
-/// Turns and moves agents (Move).
+/// Turns and moves agents (Move) and places them at the start of new episodes (Reset).
 pub struct LocomotionPlugin;
 
 impl Plugin for LocomotionPlugin {
     fn build(self, app: &mut SimulationApp) {
-        app.add_systems(StepSet::Move, move_agents.in_set(LocomotionSystems::Move));
+        app.configure_sets(
+            LocomotionSystems::Reset
+                // The start pose is that of the episode the slot just got.
+                .after(EpisodeSystems::Reset)
+                // Both reset parts of EpisodeProgress (this one the move counts, navigation the
+                // goal flag and trajectory), so they are ordered, as Move comes before Measure.
+                .before(NavigationSystems::Reset),
+        )
+        .add_systems(StepSet::Move, move_agents.in_set(LocomotionSystems::Move))
+        .add_systems(
+            StepSet::Reset,
+            reset_agent_poses.in_set(LocomotionSystems::Reset),
+        );
     }
 }
 
@@ -108,5 +122,34 @@ pub fn move_agents(
                 collisions.this_step = true;
                 collisions.in_episode += 1;
             }
+        });
+}
+
+/// Reads the episodes that began in this step's Reset; writes their [`AgentPose`] (the start
+/// pose), the episode's collision count in [`Collisions`] and the parts of [`EpisodeProgress`] that
+/// [`move_agents`] keeps: step count, path length and STOP flag. Runs in Reset, after
+/// [`EpisodeSystems::Reset`] has handed out the new episodes and before Observe looks at them. The
+/// ended episode's last collision flag stays readable until the next step's Move.
+pub fn reset_agent_poses(
+    clock: Res<StepClock>,
+    mut agents: Query<(
+        &ActiveEpisode,
+        &mut AgentPose,
+        &mut Collisions,
+        &mut EpisodeProgress,
+    )>,
+) {
+    agents
+        .par_iter_mut()
+        .for_each(|(active, mut pose, mut collisions, mut progress)| {
+            let Some(prepared) = episode_started_this_step(active, &clock) else {
+                return;
+            };
+            *pose =
+                AgentPose::at_start(prepared.episode.start_position, prepared.episode.start_yaw);
+            collisions.in_episode = 0;
+            progress.steps = 0;
+            progress.path_length = 0.0;
+            progress.stopped = false;
         });
 }

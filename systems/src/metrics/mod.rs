@@ -5,6 +5,6 @@ mod path_fidelity;
 mod plugin;
 mod summary;
 
-pub use path_fidelity::{NDTW_THRESHOLD_METRES, dtw_distance, normalized_dtw, resample_path};
+pub use path_fidelity::{NDTW_THRESHOLD_METRES, dtw_distance, normalized_dtw};
 pub use plugin::{MetricsPlugin, MetricsSystems, score_ended_episodes, summarize_outcomes};
 pub use summary::{MetricsSummary, TaskSplitResult, spl};

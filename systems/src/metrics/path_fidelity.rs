@@ -39,34 +39,6 @@ pub fn normalized_dtw(query: &[Vec3], reference: &[Vec3], threshold: f32) -> f32
     (-dtw_distance(query, reference) / (reference.len() as f32 * threshold)).exp()
 }
 
-/// Points along a polyline every `spacing` metres, both ends included, so that a reference path
-/// given by its corners is compared point by point with a trajectory sampled once per step.
-pub fn resample_path(corners: &[Vec3], spacing: f32) -> Vec<Vec3> {
-    let Some(&first) = corners.first() else {
-        return Vec::new();
-    };
-    let mut points = vec![first];
-    let mut carried = 0.0;
-    for pair in corners.windows(2) {
-        let (start, end) = (pair[0], pair[1]);
-        let length = start.distance(end);
-        let mut along = spacing - carried;
-        while along < length {
-            points.push(start.lerp(end, along / length));
-            along += spacing;
-        }
-        carried = length - (along - spacing);
-    }
-    let last = *corners.last().expect("not empty");
-    if points
-        .last()
-        .is_none_or(|point| point.distance(last) > 1e-4)
-    {
-        points.push(last);
-    }
-    points
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -97,18 +69,5 @@ mod tests {
         let reference = line(&[(0.0, 0.0), (1.0, 0.0)]);
         let query = line(&[(0.0, 0.0), (0.0, 0.0), (0.0, 0.0), (1.0, 0.0)]);
         assert_eq!(dtw_distance(&query, &reference), 0.0);
-    }
-
-    #[test]
-    fn resampling_keeps_the_ends_and_the_spacing() {
-        let corners = line(&[(0.0, 0.0), (1.0, 0.0), (1.0, 0.6)]);
-        let points = resample_path(&corners, 0.25);
-        assert_eq!(points.first(), corners.first());
-        assert_eq!(points.last(), corners.last());
-        for pair in points.windows(2) {
-            assert!(pair[0].distance(pair[1]) <= 0.25 + 1e-5);
-        }
-        // 1.6 m of path at 0.25 m spacing: points at 0, 0.25, …, 1.5 and the end.
-        assert_eq!(points.len(), 8);
     }
 }

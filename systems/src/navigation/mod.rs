@@ -12,8 +12,8 @@ pub(crate) mod test_scenes;
 pub use geodesic_field::GeodesicField;
 pub use navigation_grid::{IslandId, NavigationConfig, NavigationConfigError, NavigationGrid};
 pub use plugin::{
-    NavigationLibrary, NavigationPlugin, NavigationSystems, OracleHintsWanted,
-    compute_oracle_hints, measure_goal_distance,
+    NavigationLibrary, NavigationPlugin, NavigationSystems, measure_goal_distance,
+    reset_goal_distance,
 };
 
 pub(crate) use floor_plan::is_floor_triangle;

@@ -1,14 +1,10 @@
 use bevy_ecs::prelude::*;
 use glam::Vec2;
-use vxn_components::{
-    AgentPose, EpisodeProgress, GoalDistance, OracleHint, SUB_VIEW_COUNT, SUB_VIEW_SPACING_RADIANS,
-    SceneId, TaskRules, forward_of,
-};
+use vxn_components::{AgentPose, EpisodeProgress, GoalDistance, SceneId, TaskRules};
 
 use super::NavigationGrid;
-use crate::episodes::ActiveEpisode;
-use crate::locomotion::Locomotion;
-use crate::{Plugin, SimulationApp, StepSet};
+use crate::episodes::{ActiveEpisode, EpisodeSystems, episode_started_this_step};
+use crate::{Plugin, SimulationApp, StepClock, StepSet};
 
 /// One navigation grid per scene of the scene library, indexed by [`SceneId`].
 #[derive(Resource, Debug, Default)]
@@ -26,33 +22,31 @@ impl NavigationLibrary {
     }
 }
 
-/// Whether the policy needs [`OracleHint`]s computed each step.
-#[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct OracleHintsWanted(pub bool);
-
 /// The systems of the navigation domain.
 #[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum NavigationSystems {
     /// Geodesic distance to the goal at the new pose.
     MeasureGoalDistance,
-    /// Distances after each possible move, for the oracle.
-    OracleHints,
+    /// Puts the goal distance, the oracle-success flag and the trajectory of new episodes at their
+    /// start (Reset).
+    Reset,
 }
 
-/// Measures geodesic distances to goals (Measure) and, when asked, the oracle's hints (Observe).
+/// Measures geodesic distances to goals (Measure) and sets them for new episodes (Reset).
 pub struct NavigationPlugin;
 
 impl Plugin for NavigationPlugin {
     fn build(self, app: &mut SimulationApp) {
-        app.world.init_resource::<OracleHintsWanted>();
-        app.add_systems(
-            StepSet::Measure,
-            measure_goal_distance.in_set(NavigationSystems::MeasureGoalDistance),
-        )
-        .add_systems(
-            StepSet::Observe,
-            compute_oracle_hints.in_set(NavigationSystems::OracleHints),
-        );
+        // A new episode's start distance needs the goal field of the episode the slot just got.
+        app.configure_sets(NavigationSystems::Reset.after(EpisodeSystems::Reset))
+            .add_systems(
+                StepSet::Measure,
+                measure_goal_distance.in_set(NavigationSystems::MeasureGoalDistance),
+            )
+            .add_systems(
+                StepSet::Reset,
+                reset_goal_distance.in_set(NavigationSystems::Reset),
+            );
     }
 }
 
@@ -94,52 +88,39 @@ pub fn measure_goal_distance(
         });
 }
 
-/// Reads poses, goal fields and the locomotion; writes [`OracleHint`] for every active slot. Runs in
-/// Observe, after Reset, so that hints describe the episode the policy acts in next.
-pub fn compute_oracle_hints(
-    wanted: Res<OracleHintsWanted>,
+/// Reads the episodes that began in this step's Reset and their goal fields; writes their
+/// [`GoalDistance`] (current and previous both the start distance) and the parts of
+/// [`EpisodeProgress`] that [`measure_goal_distance`] keeps: the oracle-success flag and, for
+/// episodes scored by path fidelity, the trajectory, which starts at the start position. Runs in
+/// Reset, after [`EpisodeSystems::Reset`] has handed out the new episodes and before Observe.
+pub fn reset_goal_distance(
     navigation: Res<NavigationLibrary>,
-    locomotion: Res<Locomotion>,
-    body: Res<vxn_components::AgentBody>,
-    mut agents: Query<(&ActiveEpisode, &AgentPose, &GoalDistance, &mut OracleHint)>,
+    rules: Res<TaskRules>,
+    clock: Res<StepClock>,
+    mut agents: Query<(&ActiveEpisode, &mut GoalDistance, &mut EpisodeProgress)>,
 ) {
-    if !wanted.0 {
-        return;
-    }
     agents
         .par_iter_mut()
-        .for_each(|(active, pose, distance, mut hint)| {
-            let Some(prepared) = &active.current else {
+        .for_each(|(active, mut distance, mut progress)| {
+            let Some(prepared) = episode_started_this_step(active, &clock) else {
                 return;
             };
-            let scene = prepared.episode.scene;
-            let grid = navigation.grid(scene);
-            let from = Vec2::new(pose.position.x, pose.position.z);
-            hint.distance_now = distance.current;
-            let distance_at = |point: Vec2| {
-                prepared
-                    .goal_field
-                    .distance(grid, point)
-                    .unwrap_or(f32::MAX)
+            let episode = &prepared.episode;
+            let start = episode.start_position;
+            // The sampled or checked start lies on the goal field's island; should the lookup
+            // fail, the episode's own geodesic distance stands in.
+            let start_distance = prepared
+                .goal_field
+                .distance(navigation.grid(episode.scene), Vec2::new(start.x, start.z))
+                .unwrap_or(episode.geodesic_distance);
+            *distance = GoalDistance {
+                current: start_distance,
+                previous: start_distance,
             };
-            let step = |from: Vec2, yaw: f32| {
-                locomotion
-                    .move_agent(scene, grid, from, forward_of(yaw), body.step_length)
-                    .position
-            };
-            for first in 0..SUB_VIEW_COUNT {
-                let yaw = pose.yaw_after(first);
-                let after_first = step(from, yaw);
-                hint.distance_after_move[first] = distance_at(after_first);
-                // A second move turns relative to the heading the first one left.
-                hint.distance_after_two_moves[first] = (0..SUB_VIEW_COUNT)
-                    .map(|second| {
-                        distance_at(step(
-                            after_first,
-                            yaw + second as f32 * SUB_VIEW_SPACING_RADIANS,
-                        ))
-                    })
-                    .fold(f32::MAX, f32::min);
+            progress.reached_goal = start_distance <= rules.success_distance;
+            progress.trajectory.clear();
+            if prepared.has_reference_path() {
+                progress.trajectory.push(start);
             }
         });
 }

@@ -8,7 +8,7 @@ use super::{
     ObservationRenderer, PanoramaBuffers, PanoramaCamera, RenderConfig, RenderError, RenderStats,
 };
 use crate::episodes::{ActiveEpisode, SlotOrder};
-use crate::navigation::NavigationSystems;
+use crate::oracle::OracleSystems;
 use crate::{Plugin, SimulationApp, StepClock, StepSet, report_failure};
 
 /// The renderer (CPU ray casters or the wgpu batch renderer, with every scene loaded) and its
@@ -75,7 +75,7 @@ impl Plugin for RenderPlugin {
             render_observations
                 .pipe(report_failure("render::render_observations"))
                 .in_set(RenderSystems::Panoramas)
-                .after(NavigationSystems::OracleHints),
+                .after(OracleSystems::Hints),
         );
     }
 }

@@ -3,5 +3,7 @@
 mod plugin;
 mod step_reward;
 
-pub use plugin::{RewardPlugin, RewardSystems, compute_rewards, mark_visited_voxels};
-pub use step_reward::{RewardInputs, step_reward, voxel_of};
+pub use plugin::{
+    RewardPlugin, RewardSystems, compute_rewards, mark_visited_voxels, reset_visited_voxels,
+};
+pub use step_reward::{RewardInputs, step_reward};

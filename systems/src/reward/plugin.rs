@@ -3,9 +3,10 @@ use vxn_components::{
     AgentPose, EpisodeProgress, GoalDistance, RewardWeights, StepReward, TaskRules, VisitedVoxels,
 };
 
-use super::{RewardInputs, step_reward, voxel_of};
-use crate::episodes::ActiveEpisode;
-use crate::{Plugin, SimulationApp, StepSet};
+use super::{RewardInputs, step_reward};
+use crate::episodes::{ActiveEpisode, EpisodeSystems, episode_started_this_step};
+use crate::geometry::voxel_of;
+use crate::{Plugin, SimulationApp, StepClock, StepSet};
 
 /// The systems of the reward domain, in order.
 #[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -15,6 +16,8 @@ pub enum RewardSystems {
     /// Computes the four built-in terms and their total (Reward). Extra terms added by plugins run
     /// after this set and add to [`StepReward::total`].
     Terms,
+    /// Starts the visited voxels of new episodes at their start voxel (Reset).
+    Reset,
 }
 
 /// The paper's reward: success, progress, slack and exploration terms with configurable weights.
@@ -22,14 +25,20 @@ pub struct RewardPlugin;
 
 impl Plugin for RewardPlugin {
     fn build(self, app: &mut SimulationApp) {
-        app.add_systems(
-            StepSet::Measure,
-            mark_visited_voxels.in_set(RewardSystems::Voxels),
-        )
-        .add_systems(
-            StepSet::Reward,
-            compute_rewards.in_set(RewardSystems::Terms),
-        );
+        // The start voxel is that of the episode the slot just got.
+        app.configure_sets(RewardSystems::Reset.after(EpisodeSystems::Reset))
+            .add_systems(
+                StepSet::Measure,
+                mark_visited_voxels.in_set(RewardSystems::Voxels),
+            )
+            .add_systems(
+                StepSet::Reward,
+                compute_rewards.in_set(RewardSystems::Terms),
+            )
+            .add_systems(
+                StepSet::Reset,
+                reset_visited_voxels.in_set(RewardSystems::Reset),
+            );
     }
 }
 
@@ -50,6 +59,28 @@ pub fn mark_visited_voxels(
                 visited.voxels.push(voxel);
             }
         });
+}
+
+/// Reads the episodes that began in this step's Reset; writes their [`VisitedVoxels`]: only the
+/// start voxel visited, and no new voxel entered. Runs in Reset, after [`EpisodeSystems::Reset`]
+/// has handed out the new episodes. The ended episode's last reward stays readable until the next
+/// step's Reward.
+pub fn reset_visited_voxels(
+    weights: Res<RewardWeights>,
+    clock: Res<StepClock>,
+    mut agents: Query<(&ActiveEpisode, &mut VisitedVoxels)>,
+) {
+    agents.par_iter_mut().for_each(|(active, mut visited)| {
+        let Some(prepared) = episode_started_this_step(active, &clock) else {
+            return;
+        };
+        visited.voxels.clear();
+        visited.voxels.push(voxel_of(
+            prepared.episode.start_position,
+            weights.voxel_size,
+        ));
+        visited.entered_new = false;
+    });
 }
 
 /// Reads [`GoalDistance`], [`EpisodeProgress`] and [`VisitedVoxels`]; writes [`StepReward`]. Runs in

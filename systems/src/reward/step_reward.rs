@@ -1,4 +1,3 @@
-use glam::Vec3;
 use vxn_components::{RewardWeights, StepReward};
 
 /// What one step's reward depends on.
@@ -42,11 +41,6 @@ pub fn step_reward(weights: &RewardWeights, inputs: &RewardInputs) -> StepReward
         slack,
         explore,
     }
-}
-
-/// The exploration voxel containing `position`.
-pub fn voxel_of(position: Vec3, voxel_size: f32) -> [i32; 3] {
-    (position / voxel_size).floor().as_ivec3().to_array()
 }
 
 #[cfg(test)]
@@ -120,11 +114,5 @@ mod tests {
         assert_eq!(reward.success, 10.0);
         assert!((reward.progress + 0.25).abs() < 1e-6);
         assert!((reward.total - (10.0 - 0.25 - 1e-3)).abs() < 1e-5);
-    }
-
-    #[test]
-    fn voxels_are_floor_divisions() {
-        assert_eq!(voxel_of(Vec3::new(2.4, 0.0, -0.1), 2.5), [0, 0, -1]);
-        assert_eq!(voxel_of(Vec3::new(5.0, 1.25, 7.6), 2.5), [2, 0, 3]);
     }
 }
