@@ -1,7 +1,7 @@
 //! Where the agent can stand and how far it is from its goal: a navigation grid on the floor plane
 //! built from the scene mesh, and exact-in-open-space geodesic distance fields over it.
 
-mod floor_plan;
+mod floor_raster;
 mod geodesic_field;
 mod grid_layout;
 mod navigation_grid;
@@ -16,4 +16,4 @@ pub use plugin::{
     reset_goal_distance,
 };
 
-pub(crate) use floor_plan::is_floor_triangle;
+pub(crate) use floor_raster::is_floor_triangle;

@@ -3,7 +3,7 @@ use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
 use vxn_components::{AgentBody, Rect, Scene};
 
-use super::floor_plan::{FloorPlan, floor_bounds};
+use super::floor_raster::{FloorRaster, floor_bounds};
 use super::grid_layout::GridLayout;
 
 /// How the navigation grid is built from a scene.
@@ -111,7 +111,7 @@ impl NavigationGrid {
             Some(bounds) => GridLayout::covering(bounds, config.cell_size),
             None => GridLayout::empty(config.cell_size),
         };
-        let plan = FloorPlan::from_mesh(&scene.mesh, &layout, body, config.max_climb);
+        let plan = FloorRaster::from_mesh(&scene.mesh, &layout, body, config.max_climb);
         let (islands, island_cells) = label_islands(&layout, &plan.navigable);
         NavigationGrid {
             layout,

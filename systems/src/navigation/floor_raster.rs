@@ -11,14 +11,14 @@ const SAME_HEIGHT: f32 = 1e-3;
 
 /// What the scene mesh says about each cell of a grid: where the agent's body fits, and for the
 /// cells it does not, which way the obstacle that blocks them faces.
-pub(crate) struct FloorPlan {
+pub(crate) struct FloorRaster {
     pub navigable: Vec<bool>,
     /// Per cell, the unit direction from the nearest obstacle towards the cell centre (zero where
     /// no obstacle is within the body radius, or where the centre lies on the obstacle).
     pub obstacle_normals: Vec<Vec2>,
 }
 
-impl FloorPlan {
+impl FloorRaster {
     /// Rasterises `mesh` onto `layout`. A cell is navigable when
     /// - a floor triangle (facing up, every corner within `max_climb` of y = 0) lies under its
     ///   centre,
