@@ -124,133 +124,26 @@ fn draw_width(room_type: RoomType, wall_thickness: f32, rng: &mut impl Rng) -> f
 /// living spaces open onto each other (living–dining, dining–kitchen, sometimes
 /// kitchen–laundry). The layout is then mirrored and turned at random and centred on the origin.
 pub(crate) fn generate_floor_plan(config: &HouseConfig, rng: &mut impl Rng) -> FloorPlan {
-    use RoomType::*;
     let wall = config.wall_thickness;
-    let extra_rooms = rng.random_range(config.min_extra_rooms..=config.max_extra_rooms);
-    // Extra rooms are bedrooms or bathrooms, never two extra bathrooms.
-    let mut private_rooms = vec![Bedroom, Bathroom, Office];
-    for _ in 0..extra_rooms {
-        let bathrooms = private_rooms
-            .iter()
-            .filter(|&&room| room == Bathroom)
-            .count();
-        private_rooms.push(if bathrooms < 2 && rng.random_bool(0.4) {
-            Bathroom
-        } else {
-            Bedroom
-        });
-    }
-    private_rooms.shuffle(rng);
-
-    // A living room at the hallway's end makes the house longer: allow it only where the
-    // narrowest private strip (with the laundry room in it) still fits.
-    let narrowest_private = Strip::min_length(&private_rooms, wall) + width_range(LaundryRoom).0;
-    let living_at_end = narrowest_private + width_range(LivingRoom).0 + 2.0 * wall
-        <= MAX_HOUSE_LENGTH
-        && rng.random_bool(0.5);
-    let public_rooms = if living_at_end {
-        vec![Kitchen, DiningRoom]
-    } else {
-        vec![LivingRoom, DiningRoom, Kitchen]
-    };
-    let mut public = Strip::new(public_rooms, wall, rng);
-    let mut private = Strip::new(private_rooms, wall, rng);
-    let laundry_width = draw_width(LaundryRoom, wall, rng);
-    let laundry_next_to_kitchen = public.length() <= private.length();
-    if laundry_next_to_kitchen {
-        // The kitchen is at the public strip's end away from the dining room.
-        let index = if living_at_end { 0 } else { public.rooms.len() };
-        public.insert(index, LaundryRoom, laundry_width);
-    } else {
-        let index = rng.random_range(0..=private.rooms.len());
-        private.insert(index, LaundryRoom, laundry_width);
-    }
-
-    let widest_minimum =
-        Strip::min_length(&public.rooms, wall).max(Strip::min_length(&private.rooms, wall));
-    let living_width = if living_at_end {
-        draw_width(LivingRoom, wall, rng).min(MAX_HOUSE_LENGTH - widest_minimum)
-    } else {
-        0.0
-    };
-    let strip_length = public
-        .length()
-        .max(private.length())
-        .min(MAX_HOUSE_LENGTH - living_width);
-    let public_depth = between(rng, PUBLIC_DEPTH) + wall;
-    let hallway_min = HALLWAY_WIDTH.0.max(config.door_width + 2.0 * DOOR_JAMB);
-    let hallway_depth = between(rng, (hallway_min, HALLWAY_WIDTH.1.max(hallway_min))) + wall;
-    let private_depth = between(rng, PRIVATE_DEPTH) + wall;
-    let hallway_start = public_depth;
-    let hallway_end = public_depth + hallway_depth;
-    let depth = hallway_end + private_depth;
-    let length = strip_length + living_width;
-
-    // Cells in the plan's own frame: x along the hallway, z across it, origin at a corner.
-    let mut room_types = vec![Hallway];
-    let mut cells = vec![Rect::new(
-        Vec2::new(0.0, hallway_start),
-        Vec2::new(strip_length, hallway_end),
-    )];
-    let mut door_pairs: Vec<[usize; 2]> = Vec::new();
-    for (strip, z_range) in [
-        (&public, (0.0, hallway_start)),
-        (&private, (hallway_end, depth)),
-    ] {
-        let boundaries = strip.boundaries(strip_length, wall);
-        for (index, &room) in strip.rooms.iter().enumerate() {
-            door_pairs.push([0, cells.len()]);
-            room_types.push(room);
-            cells.push(Rect::new(
-                Vec2::new(boundaries[index], z_range.0),
-                Vec2::new(boundaries[index + 1], z_range.1),
-            ));
-        }
-    }
-    if living_at_end {
-        door_pairs.push([0, cells.len()]);
-        room_types.push(LivingRoom);
-        cells.push(Rect::new(
-            Vec2::new(strip_length, 0.0),
-            Vec2::new(length, depth),
-        ));
-    }
-    let index_of = |wanted: RoomType| {
-        room_types
-            .iter()
-            .position(|&room| room == wanted)
-            .expect("every room type is in the plan")
-    };
-    door_pairs.push([index_of(LivingRoom), index_of(DiningRoom)]);
-    door_pairs.push([index_of(DiningRoom), index_of(Kitchen)]);
-    if laundry_next_to_kitchen && rng.random_bool(0.5) {
-        door_pairs.push([index_of(Kitchen), index_of(LaundryRoom)]);
-    }
-    let doors: Vec<Door> = door_pairs
-        .iter()
-        .map(|&[first, second]| {
-            place_door(
-                [first as RoomId, second as RoomId],
-                cells[first],
-                cells[second],
-                config,
-                rng,
-            )
-        })
-        .collect();
+    let private_rooms = draw_private_rooms(config, rng);
+    let strips = RoomStrips::draw(private_rooms, wall, rng);
+    let size = PlanSize::draw(&strips, config, rng);
+    let cells = PlanCells::lay_out(&strips, &size, wall);
+    let doors = cells.doors(strips.laundry_next_to_kitchen, config, rng);
 
     let frame = PlanFrame {
-        half_size: Vec2::new(length, depth) * 0.5,
+        half_size: Vec2::new(size.length, size.depth) * 0.5,
         mirror: Vec2::new(
             if rng.random_bool(0.5) { -1.0 } else { 1.0 },
             if rng.random_bool(0.5) { -1.0 } else { 1.0 },
         ),
         transpose: rng.random_bool(0.5),
     };
-    let cells: Vec<Rect> = cells.iter().map(|&cell| frame.rect(cell)).collect();
-    let rooms = room_types
+    let world_cells: Vec<Rect> = cells.cells.iter().map(|&cell| frame.rect(cell)).collect();
+    let rooms = cells
+        .room_types
         .iter()
-        .zip(&cells)
+        .zip(&world_cells)
         .enumerate()
         .map(|(id, (&room_type, cell))| Room {
             id: id as RoomId,
@@ -267,10 +160,204 @@ pub(crate) fn generate_floor_plan(config: &HouseConfig, rng: &mut impl Rng) -> F
         })
         .collect();
     FloorPlan {
-        outline: frame.rect(Rect::new(Vec2::ZERO, Vec2::new(length, depth))),
-        cells,
+        outline: frame.rect(Rect::new(Vec2::ZERO, Vec2::new(size.length, size.depth))),
+        cells: world_cells,
         rooms,
         doors,
+    }
+}
+
+/// The private rooms in a random order: a bedroom, a bathroom, an office and the extra rooms,
+/// which are bedrooms or bathrooms, never two extra bathrooms.
+fn draw_private_rooms(config: &HouseConfig, rng: &mut impl Rng) -> Vec<RoomType> {
+    use RoomType::*;
+    let extra_rooms = rng.random_range(config.min_extra_rooms..=config.max_extra_rooms);
+    let mut private_rooms = vec![Bedroom, Bathroom, Office];
+    for _ in 0..extra_rooms {
+        let bathrooms = private_rooms
+            .iter()
+            .filter(|&&room| room == Bathroom)
+            .count();
+        private_rooms.push(if bathrooms < 2 && rng.random_bool(0.4) {
+            Bathroom
+        } else {
+            Bedroom
+        });
+    }
+    private_rooms.shuffle(rng);
+    private_rooms
+}
+
+/// The two strips of rooms on either side of the hallway, with their drawn widths, and where the
+/// living room and the laundry room went.
+struct RoomStrips {
+    public: Strip,
+    private: Strip,
+    /// Whether the living room spans the house's depth at the hallway's end instead of sitting in
+    /// the public strip.
+    living_at_end: bool,
+    /// Whether the laundry room is in the public strip, next to the kitchen.
+    laundry_next_to_kitchen: bool,
+}
+
+impl RoomStrips {
+    /// Places the living spaces and `private_rooms` in their strips and the laundry room in the
+    /// shorter strip.
+    fn draw(private_rooms: Vec<RoomType>, wall: f32, rng: &mut impl Rng) -> Self {
+        use RoomType::*;
+        // A living room at the hallway's end makes the house longer: allow it only where the
+        // narrowest private strip (with the laundry room in it) still fits.
+        let narrowest_private =
+            Strip::min_length(&private_rooms, wall) + width_range(LaundryRoom).0;
+        let living_at_end = narrowest_private + width_range(LivingRoom).0 + 2.0 * wall
+            <= MAX_HOUSE_LENGTH
+            && rng.random_bool(0.5);
+        let public_rooms = if living_at_end {
+            vec![Kitchen, DiningRoom]
+        } else {
+            vec![LivingRoom, DiningRoom, Kitchen]
+        };
+        let mut public = Strip::new(public_rooms, wall, rng);
+        let mut private = Strip::new(private_rooms, wall, rng);
+        let laundry_width = draw_width(LaundryRoom, wall, rng);
+        let laundry_next_to_kitchen = public.length() <= private.length();
+        if laundry_next_to_kitchen {
+            // The kitchen is at the public strip's end away from the dining room.
+            let index = if living_at_end { 0 } else { public.rooms.len() };
+            public.insert(index, LaundryRoom, laundry_width);
+        } else {
+            let index = rng.random_range(0..=private.rooms.len());
+            private.insert(index, LaundryRoom, laundry_width);
+        }
+        Self {
+            public,
+            private,
+            living_at_end,
+            laundry_next_to_kitchen,
+        }
+    }
+}
+
+/// Lengths across the plan in its own frame (x along the hallway, z across it, origin at a
+/// corner), between wall centre lines, metres.
+struct PlanSize {
+    /// Length of the two strips and the hallway along x.
+    strip_length: f32,
+    /// Width along x of a living room at the hallway's end, 0 without one.
+    living_width: f32,
+    /// The hallway's extent along z; the public strip lies before it, the private one after.
+    hallway_start: f32,
+    hallway_end: f32,
+    /// The house's depth along z and its length along x.
+    depth: f32,
+    length: f32,
+}
+
+impl PlanSize {
+    /// Draws the living room's width and the depths of the strips and the hallway, keeping the
+    /// house within [`MAX_HOUSE_LENGTH`].
+    fn draw(strips: &RoomStrips, config: &HouseConfig, rng: &mut impl Rng) -> Self {
+        let wall = config.wall_thickness;
+        let widest_minimum = Strip::min_length(&strips.public.rooms, wall)
+            .max(Strip::min_length(&strips.private.rooms, wall));
+        let living_width = if strips.living_at_end {
+            draw_width(RoomType::LivingRoom, wall, rng).min(MAX_HOUSE_LENGTH - widest_minimum)
+        } else {
+            0.0
+        };
+        let strip_length = strips
+            .public
+            .length()
+            .max(strips.private.length())
+            .min(MAX_HOUSE_LENGTH - living_width);
+        let public_depth = between(rng, PUBLIC_DEPTH) + wall;
+        let hallway_min = HALLWAY_WIDTH.0.max(config.door_width + 2.0 * DOOR_JAMB);
+        let hallway_depth = between(rng, (hallway_min, HALLWAY_WIDTH.1.max(hallway_min))) + wall;
+        let private_depth = between(rng, PRIVATE_DEPTH) + wall;
+        let hallway_start = public_depth;
+        let hallway_end = public_depth + hallway_depth;
+        Self {
+            strip_length,
+            living_width,
+            hallway_start,
+            hallway_end,
+            depth: hallway_end + private_depth,
+            length: strip_length + living_width,
+        }
+    }
+}
+
+/// The rooms' types and cells in the plan's own frame, the hallway first.
+struct PlanCells {
+    room_types: Vec<RoomType>,
+    cells: Vec<Rect>,
+}
+
+impl PlanCells {
+    /// Cuts the strips into their rooms' cells.
+    fn lay_out(strips: &RoomStrips, size: &PlanSize, wall: f32) -> Self {
+        let mut room_types = vec![RoomType::Hallway];
+        let mut cells = vec![Rect::new(
+            Vec2::new(0.0, size.hallway_start),
+            Vec2::new(size.strip_length, size.hallway_end),
+        )];
+        for (strip, z_range) in [
+            (&strips.public, (0.0, size.hallway_start)),
+            (&strips.private, (size.hallway_end, size.depth)),
+        ] {
+            let boundaries = strip.boundaries(size.strip_length, wall);
+            for (index, &room) in strip.rooms.iter().enumerate() {
+                room_types.push(room);
+                cells.push(Rect::new(
+                    Vec2::new(boundaries[index], z_range.0),
+                    Vec2::new(boundaries[index + 1], z_range.1),
+                ));
+            }
+        }
+        if strips.living_at_end {
+            room_types.push(RoomType::LivingRoom);
+            cells.push(Rect::new(
+                Vec2::new(size.strip_length, 0.0),
+                Vec2::new(size.length, size.depth),
+            ));
+        }
+        Self { room_types, cells }
+    }
+
+    /// The doors in the plan's own frame: every room's onto the hallway, in the order of the
+    /// cells, then those between the living spaces (living–dining, dining–kitchen and, half the
+    /// time, kitchen–laundry where they are neighbours).
+    fn doors(
+        &self,
+        laundry_next_to_kitchen: bool,
+        config: &HouseConfig,
+        rng: &mut impl Rng,
+    ) -> Vec<Door> {
+        use RoomType::*;
+        let index_of = |wanted: RoomType| {
+            self.room_types
+                .iter()
+                .position(|&room| room == wanted)
+                .expect("every room type is in the plan")
+        };
+        let mut door_pairs: Vec<[usize; 2]> = (1..self.cells.len()).map(|room| [0, room]).collect();
+        door_pairs.push([index_of(LivingRoom), index_of(DiningRoom)]);
+        door_pairs.push([index_of(DiningRoom), index_of(Kitchen)]);
+        if laundry_next_to_kitchen && rng.random_bool(0.5) {
+            door_pairs.push([index_of(Kitchen), index_of(LaundryRoom)]);
+        }
+        door_pairs
+            .iter()
+            .map(|&[first, second]| {
+                place_door(
+                    [first as RoomId, second as RoomId],
+                    self.cells[first],
+                    self.cells[second],
+                    config,
+                    rng,
+                )
+            })
+            .collect()
     }
 }
 
