@@ -7,7 +7,7 @@ use std::ops::Range;
 use glam::Vec2;
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
-use vxn_components::{InstanceId, ObjectCategory, RoomId, RoomType, Scene};
+use vxn_components::{InstanceId, ObjectCategory, ObjectInstance, RoomId, RoomType, Scene};
 
 use super::path_geometry::{clip_segment, closest_approach, turn_angle};
 
@@ -219,47 +219,8 @@ pub fn describe_route(
             .min_by(|a, b| a.0.total_cmp(&b.0))
             .map(|(_, object)| object)
     });
-
-    let mut events: Vec<(f32, RouteEvent)> = Vec::new();
-    let start_room = route.points.first().and_then(|&start| scene.room_at(start));
-    let starts_in_room =
-        start_room.is_some() && visits.first().map(|visit| visit.room) == start_room;
-    // Leaving the start room and entering the next is one event, at the doorway.
-    let entered = match &visits[..] {
-        [first, second, ..] if starts_in_room => {
-            events.push((
-                second.arc,
-                RouteEvent::Exit {
-                    from: first.room,
-                    to: second.room,
-                },
-            ));
-            &visits[2..]
-        }
-        [_] if starts_in_room => &[],
-        _ => &visits[..],
-    };
-    events.extend(
-        entered
-            .iter()
-            .map(|visit| (visit.arc, RouteEvent::Enter(visit.room))),
-    );
-    events.extend(
-        route
-            .turns(config)
-            .into_iter()
-            .map(|(arc, turn)| (arc, RouteEvent::Turn(turn))),
-    );
-    let visited: Vec<RoomId> = visits.iter().map(|visit| visit.room).collect();
     let excluded = goal_landmark.map(|object| object.category);
-    let passed = route.passed_landmarks(scene, &visited, excluded, config, rng);
-    events.extend(
-        passed
-            .into_iter()
-            .map(|(arc, id)| (arc, RouteEvent::Pass(id))),
-    );
-    events.sort_by(|a, b| a.0.total_cmp(&b.0));
-
+    let events = route.events(scene, &visits, excluded, config, rng);
     let mut writer = Writer {
         rng,
         clauses: Vec::new(),
@@ -272,68 +233,8 @@ pub fn describe_route(
             turns: Vec::new(),
         },
     };
-    let mut index = 0;
-    while index < events.len() {
-        match &events[index].1 {
-            RouteEvent::Turn(turn) => {
-                let turn_words = writer.turn_words(turn.direction);
-                writer.instruction.turns.push(turn.clone());
-                match events.get(index + 1) {
-                    Some((arc, RouteEvent::Enter(room)))
-                        if arc - events[index].0 <= config.turn_into_distance =>
-                    {
-                        let room = *room;
-                        let reference = writer.refer_to(scene, room);
-                        writer.say(
-                            TURN_INTO,
-                            &[("{turn}", &turn_words), ("{room}", &reference)],
-                        );
-                        writer.instruction.rooms.push(room);
-                        index += 1;
-                    }
-                    _ => writer.clauses.push(turn_words),
-                }
-            }
-            RouteEvent::Exit { from, to } => {
-                let left = writer.refer_to(scene, *from);
-                writer.instruction.rooms.push(*from);
-                let entered = writer.refer_to(scene, *to);
-                writer.instruction.rooms.push(*to);
-                writer.say(EXIT_INTO, &[("{room}", &left), ("{next}", &entered)]);
-            }
-            RouteEvent::Enter(room) => {
-                let reference = writer.refer_to(scene, *room);
-                writer.say(ENTER, &[("{room}", &reference)]);
-                writer.instruction.rooms.push(*room);
-            }
-            RouteEvent::Pass(id) => {
-                let category = scene.objects[*id as usize].category;
-                writer.say(PASS, &[("{object}", category.phrase())]);
-                writer.instruction.passed_landmarks.push(*id);
-            }
-        }
-        index += 1;
-    }
-    match (goal_landmark, goal_room) {
-        (Some(object), _) => {
-            let template = writer.pick(GOAL_OBJECT);
-            if template.contains("{room_type}") {
-                writer.instruction.goal_room = Some(object.room);
-            }
-            let room_type = scene.rooms[object.room as usize].room_type;
-            let target = template
-                .replace("{object}", object.category.phrase())
-                .replace("{room_type}", room_type.phrase());
-            let near = writer.pick(NEAR);
-            writer.say(STOP_AT, &[("{near}", near), ("{goal}", &target)]);
-        }
-        (None, Some(room)) => {
-            let reference = writer.refer_to(scene, room);
-            writer.say(STOP_IN, &[("{room}", &reference)]);
-            writer.instruction.goal_room = Some(room);
-        }
-        (None, None) => writer.say(STOP_HERE, &[]),
-    }
+    writer.narrate(scene, &events, config);
+    writer.stop(scene, goal_landmark, goal_room);
     writer.finish()
 }
 
@@ -475,6 +376,57 @@ impl Route {
 
     fn length(&self) -> f32 {
         self.arcs.last().copied().unwrap_or(0.0)
+    }
+
+    /// What the path does, ordered by the distance along it at which it happens: leaving the
+    /// start room, entering each later room of `visits`, turning, and passing landmarks (drawn
+    /// from `rng`, none of category `excluded`, which the goal is described by).
+    fn events(
+        &self,
+        scene: &Scene,
+        visits: &[RoomVisit],
+        excluded: Option<ObjectCategory>,
+        config: &InstructionConfig,
+        rng: &mut impl Rng,
+    ) -> Vec<(f32, RouteEvent)> {
+        let mut events: Vec<(f32, RouteEvent)> = Vec::new();
+        let start_room = self.points.first().and_then(|&start| scene.room_at(start));
+        let starts_in_room =
+            start_room.is_some() && visits.first().map(|visit| visit.room) == start_room;
+        // Leaving the start room and entering the next is one event, at the doorway.
+        let entered = match visits {
+            [first, second, ..] if starts_in_room => {
+                events.push((
+                    second.arc,
+                    RouteEvent::Exit {
+                        from: first.room,
+                        to: second.room,
+                    },
+                ));
+                &visits[2..]
+            }
+            [_] if starts_in_room => &[],
+            _ => visits,
+        };
+        events.extend(
+            entered
+                .iter()
+                .map(|visit| (visit.arc, RouteEvent::Enter(visit.room))),
+        );
+        events.extend(
+            self.turns(config)
+                .into_iter()
+                .map(|(arc, turn)| (arc, RouteEvent::Turn(turn))),
+        );
+        let visited: Vec<RoomId> = visits.iter().map(|visit| visit.room).collect();
+        let passed = self.passed_landmarks(scene, &visited, excluded, config, rng);
+        events.extend(
+            passed
+                .into_iter()
+                .map(|(arc, id)| (arc, RouteEvent::Pass(id))),
+        );
+        events.sort_by(|a, b| a.0.total_cmp(&b.0));
+        events
     }
 
     /// The turns worth stating, each at the distance along the path of its first corner. Corners
@@ -633,6 +585,82 @@ impl<R: Rng> Writer<'_, R> {
             TurnDirection::Around => (AROUND_TURN, ""),
         };
         self.pick(templates).replace("{side}", side)
+    }
+
+    /// Says the events in order; a turn right before entering a room becomes one clause with
+    /// the entry ("turn left into the kitchen").
+    fn narrate(&mut self, scene: &Scene, events: &[(f32, RouteEvent)], config: &InstructionConfig) {
+        let mut index = 0;
+        while index < events.len() {
+            match &events[index].1 {
+                RouteEvent::Turn(turn) => {
+                    let turn_words = self.turn_words(turn.direction);
+                    self.instruction.turns.push(turn.clone());
+                    match events.get(index + 1) {
+                        Some((arc, RouteEvent::Enter(room)))
+                            if arc - events[index].0 <= config.turn_into_distance =>
+                        {
+                            let room = *room;
+                            let reference = self.refer_to(scene, room);
+                            self.say(
+                                TURN_INTO,
+                                &[("{turn}", &turn_words), ("{room}", &reference)],
+                            );
+                            self.instruction.rooms.push(room);
+                            index += 1;
+                        }
+                        _ => self.clauses.push(turn_words),
+                    }
+                }
+                RouteEvent::Exit { from, to } => {
+                    let left = self.refer_to(scene, *from);
+                    self.instruction.rooms.push(*from);
+                    let entered = self.refer_to(scene, *to);
+                    self.instruction.rooms.push(*to);
+                    self.say(EXIT_INTO, &[("{room}", &left), ("{next}", &entered)]);
+                }
+                RouteEvent::Enter(room) => {
+                    let reference = self.refer_to(scene, *room);
+                    self.say(ENTER, &[("{room}", &reference)]);
+                    self.instruction.rooms.push(*room);
+                }
+                RouteEvent::Pass(id) => {
+                    let category = scene.objects[*id as usize].category;
+                    self.say(PASS, &[("{object}", category.phrase())]);
+                    self.instruction.passed_landmarks.push(*id);
+                }
+            }
+            index += 1;
+        }
+    }
+
+    /// Says where to stop: at the goal's landmark, else in the goal's room, else "there".
+    fn stop(
+        &mut self,
+        scene: &Scene,
+        goal_landmark: Option<&ObjectInstance>,
+        goal_room: Option<RoomId>,
+    ) {
+        match (goal_landmark, goal_room) {
+            (Some(object), _) => {
+                let template = self.pick(GOAL_OBJECT);
+                if template.contains("{room_type}") {
+                    self.instruction.goal_room = Some(object.room);
+                }
+                let room_type = scene.rooms[object.room as usize].room_type;
+                let target = template
+                    .replace("{object}", object.category.phrase())
+                    .replace("{room_type}", room_type.phrase());
+                let near = self.pick(NEAR);
+                self.say(STOP_AT, &[("{near}", near), ("{goal}", &target)]);
+            }
+            (None, Some(room)) => {
+                let reference = self.refer_to(scene, room);
+                self.say(STOP_IN, &[("{room}", &reference)]);
+                self.instruction.goal_room = Some(room);
+            }
+            (None, None) => self.say(STOP_HERE, &[]),
+        }
     }
 
     /// Joins the clauses into sentences of two or three clauses each.
