@@ -241,10 +241,9 @@ impl RoomStrips {
 /// Lengths across the plan in its own frame (x along the hallway, z across it, origin at a
 /// corner), between wall centre lines, metres.
 struct PlanSize {
-    /// Length of the two strips and the hallway along x.
+    /// Length of the two strips and the hallway along x; a living room at the hallway's end
+    /// lies beyond it.
     strip_length: f32,
-    /// Width along x of a living room at the hallway's end, 0 without one.
-    living_width: f32,
     /// The hallway's extent along z; the public strip lies before it, the private one after.
     hallway_start: f32,
     hallway_end: f32,
@@ -278,7 +277,6 @@ impl PlanSize {
         let hallway_end = public_depth + hallway_depth;
         Self {
             strip_length,
-            living_width,
             hallway_start,
             hallway_end,
             depth: hallway_end + private_depth,
