@@ -1,6 +1,7 @@
 //! The knobs of room acoustic simulation.
 
 use serde::{Deserialize, Serialize};
+use vxn_components::{ConfigChecks, ConfigError};
 
 use super::{BAND_COUNT, BandValues};
 
@@ -79,16 +80,18 @@ impl Default for AcousticsConfig {
 }
 
 impl AcousticsConfig {
-    /// Checks value ranges; on failure gives the key and what was expected.
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    /// Checks value ranges; on failure gives the key (relative to the table) and what was
+    /// expected.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let mut checks = ConfigChecks::default();
         if !(1..=384_000).contains(&self.sample_rate) {
-            return Err((
-                "sample_rate".into(),
+            checks.fail(
+                "sample_rate",
                 format!(
                     "expected a rate from 1 to 384000 Hz, found {}",
                     self.sample_rate
                 ),
-            ));
+            );
         }
         let positive = [
             ("speed_of_sound", self.speed_of_sound),
@@ -100,51 +103,48 @@ impl AcousticsConfig {
         ];
         for (key, value) in positive {
             if !(value.is_finite() && value > 0.0) {
-                return Err((
-                    key.into(),
-                    format!("expected a positive number, found {value}"),
-                ));
+                checks.fail(key, format!("expected a positive number, found {value}"));
             }
         }
         if !(self.max_duration_seconds > 0.0 && self.max_duration_seconds <= 60.0) {
-            return Err((
-                "max_duration_seconds".into(),
+            checks.fail(
+                "max_duration_seconds",
                 format!(
                     "expected a duration above 0 and at most 60 s, found {}",
                     self.max_duration_seconds
                 ),
-            ));
+            );
         }
         if self.histogram_bin_seconds > self.max_duration_seconds {
-            return Err((
-                "histogram_bin_seconds".into(),
+            checks.fail(
+                "histogram_bin_seconds",
                 format!(
                     "expected at most max_duration_seconds ({}), found {}",
                     self.max_duration_seconds, self.histogram_bin_seconds
                 ),
-            ));
+            );
         }
         // The decay after the traced time is fitted over the second half of the traced bins.
         if self.ray_trace_seconds < 4.0 * self.histogram_bin_seconds {
-            return Err((
-                "ray_trace_seconds".into(),
+            checks.fail(
+                "ray_trace_seconds",
                 format!(
                     "expected at least four histogram bins ({} s), found {}",
                     4.0 * self.histogram_bin_seconds,
                     self.ray_trace_seconds
                 ),
-            ));
+            );
         }
         if self.image_source_order > MAX_IMAGE_SOURCE_ORDER {
-            return Err((
-                "image_source_order".into(),
+            checks.fail(
+                "image_source_order",
                 format!(
                     "expected an order from 0 to {MAX_IMAGE_SOURCE_ORDER}, found {}",
                     self.image_source_order
                 ),
-            ));
+            );
         }
-        Ok(())
+        checks.finish()
     }
 
     /// Samples in a rendered response.
@@ -187,7 +187,7 @@ mod tests {
 
     #[test]
     fn invalid_values_name_their_key() {
-        let key_of = |config: AcousticsConfig| config.validate().unwrap_err().0;
+        let key_of = |config: AcousticsConfig| config.validate().unwrap_err().key.unwrap();
         let zero_rate = AcousticsConfig {
             sample_rate: 0,
             ..AcousticsConfig::default()

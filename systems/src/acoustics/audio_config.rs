@@ -5,6 +5,7 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
+use vxn_components::ConfigError;
 
 use super::{
     AcousticsConfig, HeadModel, HrtfError, ListeningConfig, MeasuredHead, SoundBank, SoundError,
@@ -64,15 +65,15 @@ pub enum BackgroundSound {
 impl AudioConfig {
     /// Checks value ranges; on failure gives the key (relative to the table) and what was
     /// expected. Sound files are checked when the bank is built ([`Self::sound_bank`]).
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    pub fn validate(&self) -> Result<(), ConfigError> {
         self.acoustics
             .validate()
-            .map_err(|(key, message)| (format!("acoustics.{key}"), message))?;
+            .map_err(|error| error.within("acoustics"))?;
         self.listening
             .validate(self.acoustics.sample_rate)
-            .map_err(|(key, message)| (format!("listening.{key}"), message))?;
+            .map_err(|error| error.within("listening"))?;
         let bank = SoundBank::synthesized(self.acoustics.sample_rate)
-            .map_err(|error| ("acoustics.sample_rate".to_owned(), error.to_string()))?;
+            .map_err(|error| ConfigError::new("acoustics.sample_rate", error.to_string()))?;
         self.background_in(&bank).map(|_| ())
     }
 
@@ -95,13 +96,13 @@ impl AudioConfig {
     }
 
     /// What [`Self::background`] names in `bank`; on failure the key and what was expected.
-    pub fn background_in(&self, bank: &SoundBank) -> Result<BackgroundSound, (String, String)> {
+    pub fn background_in(&self, bank: &SoundBank) -> Result<BackgroundSound, ConfigError> {
         match self.background.as_str() {
             OBJECT_BACKGROUND => Ok(BackgroundSound::Object),
             SILENT_BACKGROUND => Ok(BackgroundSound::Silent),
             name => bank.id_of(name).map(BackgroundSound::Sound).ok_or_else(|| {
-                (
-                    "background".to_owned(),
+                ConfigError::new(
+                    "background",
                     format!(
                         "expected \"{OBJECT_BACKGROUND}\", \"{SILENT_BACKGROUND}\" or the name of \
                          a sound (an object category or {}), found {name:?}",

@@ -6,7 +6,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use glam::Vec3;
 use rayon::prelude::*;
 use thiserror::Error;
-use vxn_components::{ObjectInstance, SUB_VIEW_COUNT, SUB_VIEW_SPACING_RADIANS};
+use vxn_components::{ConfigError, ObjectInstance, SUB_VIEW_COUNT, SUB_VIEW_SPACING_RADIANS};
 
 use super::observation_cache::{ObservationCache, ResponseKey, SpectrogramKey};
 use super::{
@@ -98,13 +98,18 @@ pub struct AudioObserver {
 
 impl AudioObserver {
     /// An observer with an empty cache that hears through a [`SphericalHead`]; on invalid
-    /// settings, the key and what was expected.
+    /// settings, the key (as in the `[audio]` table, under `acoustics` or `listening`) and what
+    /// was expected.
     pub fn new(
         acoustics: AcousticsConfig,
         listening: ListeningConfig,
-    ) -> Result<Self, (String, String)> {
-        acoustics.validate()?;
-        listening.validate(acoustics.sample_rate)?;
+    ) -> Result<Self, ConfigError> {
+        acoustics
+            .validate()
+            .map_err(|error| error.within("acoustics"))?;
+        listening
+            .validate(acoustics.sample_rate)
+            .map_err(|error| error.within("listening"))?;
         let sample_rate = acoustics.sample_rate as f32;
         let diagonal = listening.grid_spacing * std::f32::consts::SQRT_2;
         let alignment = TimeAlignment {

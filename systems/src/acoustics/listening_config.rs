@@ -2,6 +2,7 @@
 //! the cache and the spectrograms.
 
 use serde::{Deserialize, Serialize};
+use vxn_components::{ConfigChecks, ConfigError};
 
 use super::SpectrogramConfig;
 
@@ -66,52 +67,46 @@ impl Default for ListeningConfig {
 }
 
 impl ListeningConfig {
-    /// Checks value ranges for signals at `sample_rate`; on failure gives the key and what was
-    /// expected.
-    pub fn validate(&self, sample_rate: u32) -> Result<(), (String, String)> {
+    /// Checks value ranges for signals at `sample_rate`; on failure gives the key (relative to
+    /// the table) and what was expected.
+    pub fn validate(&self, sample_rate: u32) -> Result<(), ConfigError> {
+        let mut checks = ConfigChecks::default();
         let positive = [
             ("grid_spacing", self.grid_spacing),
             ("listener_height", self.listener_height),
         ];
         for (key, value) in positive {
             if !(value.is_finite() && value > 0.0) {
-                return Err((
-                    key.into(),
-                    format!("expected a positive number, found {value}"),
-                ));
+                checks.fail(key, format!("expected a positive number, found {value}"));
             }
         }
         if self.response_block_points == 0 {
-            return Err((
-                "response_block_points".into(),
-                "expected at least 1, found 0".into(),
-            ));
+            checks.fail("response_block_points", "expected at least 1, found 0");
         }
         if !(self.alignment_seconds.is_finite() && self.alignment_seconds >= 0.0) {
-            return Err((
-                "alignment_seconds".into(),
+            checks.fail(
+                "alignment_seconds",
                 format!(
                     "expected a duration of at least 0 s, found {}",
                     self.alignment_seconds
                 ),
-            ));
+            );
         }
         let divisions = 30.0 / self.heading_resolution_degrees;
         if !(divisions.is_finite()
             && divisions >= 1.0
             && (divisions - divisions.round()).abs() < 1e-3)
         {
-            return Err((
-                "heading_resolution_degrees".into(),
+            checks.fail(
+                "heading_resolution_degrees",
                 format!(
                     "expected a divisor of 30, found {}",
                     self.heading_resolution_degrees
                 ),
-            ));
+            );
         }
-        self.spectrogram
-            .validate(sample_rate)
-            .map_err(|(key, message)| (format!("spectrogram.{key}"), message))
+        checks.nested("spectrogram", self.spectrogram.validate(sample_rate));
+        checks.finish()
     }
 
     /// The rounded headings per 30°.

@@ -391,7 +391,7 @@ fn bad_batches_are_errors() {
     let error = AudioObserver::new(zero_rate, ListeningConfig::default())
         .err()
         .unwrap();
-    assert_eq!(error.0, "sample_rate");
+    assert_eq!(error.key.as_deref(), Some("acoustics.sample_rate"));
     let odd_heading = ListeningConfig {
         heading_resolution_degrees: 7.0,
         ..ListeningConfig::default()
@@ -399,7 +399,10 @@ fn bad_batches_are_errors() {
     let error = AudioObserver::new(quick_acoustics(), odd_heading)
         .err()
         .unwrap();
-    assert_eq!(error.0, "heading_resolution_degrees");
+    assert_eq!(
+        error.key.as_deref(),
+        Some("listening.heading_resolution_degrees")
+    );
 }
 
 /// Times observations of agents walking through a furnished procedural house at the default

@@ -2,7 +2,7 @@ use std::time::Instant;
 
 use bevy_ecs::prelude::*;
 use rayon::prelude::*;
-use vxn_components::{AgentPose, EpisodeSlot, Task};
+use vxn_components::{AgentPose, ConfigError, EpisodeSlot, Task};
 
 use super::{
     AcousticScene, AcousticsError, AudioConfig, AudioObserver, BackgroundSound, ListenerState,
@@ -25,8 +25,9 @@ pub struct AudioWorld {
 /// Why the audio of a scenario cannot be set up.
 #[derive(Debug, thiserror::Error)]
 pub enum AudioSetupError {
-    #[error("audio.{key}: {message}")]
-    Config { key: String, message: String },
+    /// A value of the `[audio]` table, its key under `audio`.
+    #[error(transparent)]
+    Config(ConfigError),
     #[error("audio.sounds: {0}")]
     Sounds(#[from] super::SoundError),
     #[error("audio.hrtf: {0}")]
@@ -42,7 +43,7 @@ impl AudioWorld {
     /// The acoustic scenes of `scenes` (built in parallel), the sound bank with `config`'s WAV
     /// files, and an observer with an empty cache hearing through `config`'s head.
     pub fn new(config: &AudioConfig, scenes: &SceneLibrary) -> Result<Self, AudioSetupError> {
-        let to_setup_error = |(key, message)| AudioSetupError::Config { key, message };
+        let to_setup_error = |error: ConfigError| AudioSetupError::Config(error.within("audio"));
         config.validate().map_err(to_setup_error)?;
         let sounds = config.sound_bank()?;
         let background = config.background_in(&sounds).map_err(to_setup_error)?;

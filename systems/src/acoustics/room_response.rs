@@ -113,8 +113,8 @@ pub fn room_impulse_responses(
     source: Vec3,
     listeners: &[Vec3],
 ) -> Vec<RoomResponse> {
-    if let Err((key, message)) = config.validate() {
-        panic!("invalid acoustics config, {key}: {message}");
+    if let Err(error) = config.validate() {
+        panic!("invalid acoustics config, {error}");
     }
     let source_sequences = image_sources::discovered_sequences(scene, config, source, false);
     let tails = ray_tracer::late_tails(scene, config, source, listeners);

@@ -7,6 +7,7 @@ use std::sync::Arc;
 use realfft::num_complex::Complex;
 use realfft::{RealFftPlanner, RealToComplex};
 use serde::{Deserialize, Serialize};
+use vxn_components::{ConfigChecks, ConfigError};
 
 /// How a binaural signal becomes a spectrogram observation. The defaults are SoundSpaces'
 /// (`n_fft` 512, hop 160, window 400, 4 × 4 mean pooling, 1 s): at 16 kHz, 65 × 26 per ear.
@@ -55,9 +56,10 @@ impl SpectrogramConfig {
         }
     }
 
-    /// Checks value ranges for signals at `sample_rate`; on failure gives the key and what was
-    /// expected.
-    pub fn validate(&self, sample_rate: u32) -> Result<(), (String, String)> {
+    /// Checks value ranges for signals at `sample_rate`; on failure gives the key (relative to
+    /// the table) and what was expected.
+    pub fn validate(&self, sample_rate: u32) -> Result<(), ConfigError> {
+        let mut checks = ConfigChecks::default();
         let at_least_one = [
             ("n_fft", self.n_fft),
             ("hop_length", self.hop_length),
@@ -67,37 +69,37 @@ impl SpectrogramConfig {
         ];
         for (key, value) in at_least_one {
             if value == 0 {
-                return Err((key.into(), "expected at least 1, found 0".into()));
+                checks.fail(key, "expected at least 1, found 0");
             }
         }
         if self.n_fft < 2 {
-            return Err((
-                "n_fft".into(),
+            checks.fail(
+                "n_fft",
                 format!("expected at least 2, found {}", self.n_fft),
-            ));
+            );
         }
         if self.window_length > self.n_fft {
-            return Err((
-                "window_length".into(),
+            checks.fail(
+                "window_length",
                 format!(
                     "expected at most n_fft ({}), found {}",
                     self.n_fft, self.window_length
                 ),
-            ));
+            );
         }
         let samples = self.duration_seconds * sample_rate as f32;
         if !(samples.is_finite() && samples.round() as usize > self.n_fft / 2) {
-            return Err((
-                "duration_seconds".into(),
+            checks.fail(
+                "duration_seconds",
                 format!(
                     "expected a duration longer than half an FFT ({} samples at {sample_rate} \
                      Hz), found {} s",
                     self.n_fft / 2,
                     self.duration_seconds
                 ),
-            ));
+            );
         }
-        Ok(())
+        checks.finish()
     }
 
     /// Samples in the signal of one observation at `sample_rate`.
@@ -155,8 +157,8 @@ impl SpectrogramScratch {
     ///
     /// When `config` does not pass [`SpectrogramConfig::validate`] for `sample_rate`.
     pub fn new(config: &SpectrogramConfig, sample_rate: u32) -> Self {
-        if let Err((key, message)) = config.validate(sample_rate) {
-            panic!("invalid spectrogram config, {key}: {message}");
+        if let Err(error) = config.validate(sample_rate) {
+            panic!("invalid spectrogram config, {error}");
         }
         let fft = RealFftPlanner::<f32>::new().plan_fft_forward(config.n_fft);
         let offset = (config.n_fft - config.window_length) / 2;
@@ -316,7 +318,7 @@ mod tests {
 
     #[test]
     fn invalid_configs_name_their_key() {
-        let key_of = |config: SpectrogramConfig| config.validate(16_000).unwrap_err().0;
+        let key_of = |config: SpectrogramConfig| config.validate(16_000).unwrap_err().key.unwrap();
         let wide = SpectrogramConfig {
             window_length: 600,
             ..SpectrogramConfig::default()

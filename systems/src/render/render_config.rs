@@ -1,4 +1,5 @@
 use serde::{Deserialize, Serialize};
+use vxn_components::{ConfigChecks, ConfigError};
 
 /// The largest resolution (pixels per side) a sub-view may have.
 pub const MAX_RESOLUTION: u32 = 4096;
@@ -30,6 +31,26 @@ pub struct SensorNoise {
     /// Standard deviation of the noise added to each depth pixel, metres; default 0.01. Noisy
     /// depth stays within [0, `depth_max`].
     pub depth_stddev: f32,
+}
+
+impl SensorNoise {
+    /// Checks value ranges; on failure gives the key (relative to the table) and what was
+    /// expected.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let mut checks = ConfigChecks::default();
+        for (key, value) in [
+            ("rgb_stddev", self.rgb_stddev),
+            ("depth_stddev", self.depth_stddev),
+        ] {
+            if !(value.is_finite() && value >= 0.0) {
+                checks.fail(
+                    key,
+                    format!("expected a non-negative standard deviation, found {value}"),
+                );
+            }
+        }
+        checks.finish()
+    }
 }
 
 impl Default for SensorNoise {
@@ -99,51 +120,43 @@ impl RenderConfig {
         }
     }
 
-    /// Checks value ranges; on failure gives the key and what was expected.
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    /// Checks value ranges; on failure gives the key (relative to the table) and what was
+    /// expected.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let mut checks = ConfigChecks::default();
         for (key, resolution) in [
             ("rgb_resolution", self.rgb_resolution),
             ("depth_resolution", self.depth_resolution),
         ] {
             if !(1..=MAX_RESOLUTION).contains(&resolution) {
-                return Err((
-                    key.into(),
+                checks.fail(
+                    key,
                     format!(
                         "expected a resolution from 1 to {MAX_RESOLUTION} pixels, found {resolution}"
                     ),
-                ));
+                );
             }
         }
         let fov = self.horizontal_fov_degrees;
         if !(fov.is_finite() && fov > 0.0 && fov < 180.0) {
-            return Err((
-                "horizontal_fov_degrees".into(),
+            checks.fail(
+                "horizontal_fov_degrees",
                 format!("expected a field of view above 0 and below 180 degrees, found {fov}"),
-            ));
+            );
         }
         if !(self.depth_max.is_finite() && self.depth_max > 0.0) {
-            return Err((
-                "depth_max".into(),
+            checks.fail(
+                "depth_max",
                 format!(
                     "expected a positive distance in metres, found {}",
                     self.depth_max
                 ),
-            ));
+            );
         }
         if let Some(noise) = &self.noise {
-            for (key, value) in [
-                ("noise.rgb_stddev", noise.rgb_stddev),
-                ("noise.depth_stddev", noise.depth_stddev),
-            ] {
-                if !(value.is_finite() && value >= 0.0) {
-                    return Err((
-                        key.into(),
-                        format!("expected a non-negative standard deviation, found {value}"),
-                    ));
-                }
-            }
+            checks.nested("noise", noise.validate());
         }
-        Ok(())
+        checks.finish()
     }
 
     /// Whether RGB and depth are both on at the same resolution, so one ray per pixel serves

@@ -731,8 +731,8 @@ fn bad_settings_are_rejected_with_their_key() {
         ),
     ];
     for (config, key) in cases {
-        let (found, message) = config.validate().expect_err(key);
-        assert_eq!(found, key, "{message}");
+        let error = config.validate().expect_err(key);
+        assert_eq!(error.key.as_deref(), Some(key), "{error}");
     }
     assert_eq!(RenderConfig::default().validate(), Ok(()));
     assert_eq!(RenderConfig::paper().validate(), Ok(()));

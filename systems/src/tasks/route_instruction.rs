@@ -47,8 +47,10 @@ impl Default for InstructionConfig {
 }
 
 impl InstructionConfig {
-    /// Checks value ranges; on failure gives the key and what was expected.
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    /// Checks value ranges; on failure gives the key (relative to the table) and what was
+    /// expected.
+    pub fn validate(&self) -> Result<(), vxn_components::ConfigError> {
+        let mut checks = vxn_components::ConfigChecks::default();
         let positive = [
             ("landmark_distance", self.landmark_distance),
             ("turn_merge_distance", self.turn_merge_distance),
@@ -56,25 +58,19 @@ impl InstructionConfig {
         ];
         for (key, value) in positive {
             if !(value.is_finite() && value > 0.0) {
-                return Err((
-                    key.into(),
-                    format!("expected a positive number, found {value}"),
-                ));
+                checks.fail(key, format!("expected a positive number, found {value}"));
             }
         }
         let ordered = 0.0 <= self.min_turn_degrees
             && self.min_turn_degrees <= self.slight_turn_degrees
             && self.slight_turn_degrees <= self.around_turn_degrees
             && self.around_turn_degrees <= 180.0;
-        if !ordered {
-            return Err((
-                "min_turn_degrees".into(),
-                "expected 0 <= min_turn_degrees <= slight_turn_degrees <= around_turn_degrees \
-                 <= 180"
-                    .into(),
-            ));
-        }
-        Ok(())
+        checks.require(
+            "min_turn_degrees",
+            ordered,
+            "0 <= min_turn_degrees <= slight_turn_degrees <= around_turn_degrees <= 180",
+        );
+        checks.finish()
     }
 }
 

@@ -1,7 +1,7 @@
 //! The knobs of episode sampling.
 
 use serde::{Deserialize, Serialize};
-use vxn_components::Task;
+use vxn_components::{ConfigChecks, ConfigError, Task};
 
 use super::InstructionConfig;
 
@@ -115,24 +115,26 @@ impl EpisodeSamplingConfig {
         }
     }
 
-    /// Checks value ranges; on failure gives the key and what was expected.
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    /// Checks value ranges; on failure gives the key (relative to the table) and what was
+    /// expected.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let mut checks = ConfigChecks::default();
         for task in Task::ALL {
             let range = self.distance_range(task);
-            let key = match task {
-                Task::Vln => "vln_distance".to_string(),
-                other => format!("{}_distance", other.name()),
-            };
             if !(range.min.is_finite() && range.max.is_finite() && 0.0 <= range.min)
                 || range.min > range.max
             {
-                return Err((
+                let key = match task {
+                    Task::Vln => "vln_distance".to_string(),
+                    other => format!("{}_distance", other.name()),
+                };
+                checks.fail(
                     key,
                     format!(
                         "expected finite distances with 0 <= min <= max, found min {} max {}",
                         range.min, range.max
                     ),
-                ));
+                );
             }
         }
         let positive = [
@@ -151,31 +153,28 @@ impl EpisodeSamplingConfig {
         ];
         for (key, value) in positive {
             if !(value.is_finite() && value > 0.0) {
-                return Err((
-                    key.into(),
-                    format!("expected a positive number, found {value}"),
-                ));
+                checks.fail(key, format!("expected a positive number, found {value}"));
             }
         }
         if !(0.0..=1.0).contains(&self.ratio_sample_rate) {
-            return Err((
-                "ratio_sample_rate".into(),
+            checks.fail(
+                "ratio_sample_rate",
                 format!(
                     "expected a probability from 0 to 1, found {}",
                     self.ratio_sample_rate
                 ),
-            ));
+            );
         }
         if !(0.0 <= self.image_min_view_distance
             && self.image_min_view_distance < self.image_view_distance)
         {
-            return Err((
-                "image_min_view_distance".into(),
+            checks.fail(
+                "image_min_view_distance",
                 format!(
                     "expected a number from 0 to below image_view_distance ({}), found {}",
                     self.image_view_distance, self.image_min_view_distance
                 ),
-            ));
+            );
         }
         let counts = [
             ("goal_attempts", self.goal_attempts as usize),
@@ -184,22 +183,19 @@ impl EpisodeSamplingConfig {
             ("pooled_object_anchors", self.pooled_object_anchors),
         ];
         for (key, value) in counts {
-            if value == 0 {
-                return Err((key.into(), "expected at least 1".into()));
-            }
+            checks.require(key, value != 0, "at least 1");
         }
         if self.camera_field_of_view_degrees > 180.0 {
-            return Err((
-                "camera_field_of_view_degrees".into(),
+            checks.fail(
+                "camera_field_of_view_degrees",
                 format!(
                     "expected at most 180, found {}",
                     self.camera_field_of_view_degrees
                 ),
-            ));
+            );
         }
-        self.instruction
-            .validate()
-            .map_err(|(key, message)| (format!("instruction.{key}"), message))
+        checks.nested("instruction", self.instruction.validate());
+        checks.finish()
     }
 }
 
@@ -218,17 +214,23 @@ mod tests {
             vln_distance: DistanceRange::new(15.0, 5.0),
             ..Default::default()
         };
-        assert_eq!(config.validate().unwrap_err().0, "vln_distance");
+        assert_eq!(
+            config.validate().unwrap_err().key.as_deref(),
+            Some("vln_distance")
+        );
         let config = EpisodeSamplingConfig {
             ratio_sample_rate: 1.5,
             ..Default::default()
         };
-        assert_eq!(config.validate().unwrap_err().0, "ratio_sample_rate");
+        assert_eq!(
+            config.validate().unwrap_err().key.as_deref(),
+            Some("ratio_sample_rate")
+        );
         let mut config = EpisodeSamplingConfig::default();
         config.instruction.landmark_distance = -1.0;
         assert_eq!(
-            config.validate().unwrap_err().0,
-            "instruction.landmark_distance"
+            config.validate().unwrap_err().key.as_deref(),
+            Some("instruction.landmark_distance")
         );
     }
 }
