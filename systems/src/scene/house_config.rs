@@ -1,4 +1,5 @@
 use serde::{Deserialize, Serialize};
+use vxn_components::{ConfigChecks, ConfigError};
 
 /// Height of every door opening, metres: the lintel above it fills the wall up to the ceiling.
 pub const DOOR_HEIGHT: f32 = 2.1;
@@ -44,6 +45,34 @@ impl Default for HouseConfig {
 }
 
 impl HouseConfig {
+    /// Checks that every value lies in its documented range (building a house would clamp it);
+    /// on failure gives the key (relative to the table) and what was expected.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let mut checks = ConfigChecks::default();
+        checks.number("wall_thickness", f64::from(self.wall_thickness), 0.05, 0.3);
+        checks.number("wall_height", f64::from(self.wall_height), 2.3, 4.0);
+        checks.number("door_width", f64::from(self.door_width), 0.8, 1.2);
+        checks.number(
+            "furniture_density",
+            f64::from(self.furniture_density),
+            0.0,
+            2.0,
+        );
+        checks.count(
+            "max_extra_rooms",
+            self.max_extra_rooms as u64,
+            0,
+            MAX_EXTRA_ROOMS as u64,
+        );
+        checks.count(
+            "min_extra_rooms",
+            self.min_extra_rooms as u64,
+            0,
+            self.max_extra_rooms as u64,
+        );
+        checks.finish()
+    }
+
     /// The configuration with every value clamped into its documented range.
     pub(crate) fn clamped(&self) -> HouseConfig {
         let default = HouseConfig::default();
@@ -63,5 +92,68 @@ impl HouseConfig {
             max_extra_rooms,
             furniture_density: clamp(self.furniture_density, default.furniture_density, 0.0, 2.0),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use vxn_components::SceneSplit;
+
+    use super::*;
+    use crate::scene::WorldConfig;
+
+    #[test]
+    fn validation_accepts_the_defaults_and_names_a_value_out_of_range() {
+        assert_eq!(HouseConfig::default().validate(), Ok(()));
+        let thick = HouseConfig {
+            wall_thickness: 0.5,
+            ..HouseConfig::default()
+        };
+        assert_eq!(
+            thick.validate(),
+            Err(ConfigError::new(
+                "wall_thickness",
+                "expected a number from 0.05 to 0.3, found 0.5"
+            ))
+        );
+        let crowded = HouseConfig {
+            min_extra_rooms: 2,
+            max_extra_rooms: 1,
+            ..HouseConfig::default()
+        };
+        assert_eq!(
+            crowded.validate(),
+            Err(ConfigError::new(
+                "min_extra_rooms",
+                "expected an integer from 0 to 1, found 2"
+            ))
+        );
+    }
+
+    #[test]
+    fn the_world_checks_the_houses_of_needed_splits_and_nests_the_house_keys() {
+        let world = WorldConfig {
+            train_scenes: 0,
+            ..WorldConfig::default()
+        };
+        assert_eq!(world.validate(&[SceneSplit::ValUnseen]), Ok(()));
+        assert_eq!(
+            world.validate(&[SceneSplit::Train]),
+            Err(ConfigError::new(
+                "train_scenes",
+                "expected an integer from 1 to 10000, found 0"
+            ))
+        );
+        let world = WorldConfig {
+            house: HouseConfig {
+                door_width: 2.0,
+                ..HouseConfig::default()
+            },
+            ..WorldConfig::default()
+        };
+        assert_eq!(
+            world.validate(&[]).unwrap_err().key.as_deref(),
+            Some("house.door_width")
+        );
     }
 }

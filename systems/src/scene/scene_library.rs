@@ -3,7 +3,7 @@ use std::collections::HashSet;
 use bevy_ecs::resource::Resource;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use vxn_components::{Scene, SceneId, SceneSplit};
+use vxn_components::{ConfigChecks, ConfigError, Scene, SceneId, SceneSplit};
 
 use super::house_config::HouseConfig;
 use super::scene_source::{ProceduralHouse, SceneError, SceneSource};
@@ -27,6 +27,29 @@ impl Default for WorldConfig {
             val_unseen_scenes: 11,
             house: HouseConfig::default(),
         }
+    }
+}
+
+impl WorldConfig {
+    /// Checks value ranges: each split of `needed_splits` (those the run evaluates or trains on)
+    /// must have from 1 to 10 000 houses, and the house settings must lie in their ranges. On
+    /// failure gives the key (relative to the table) and what was expected.
+    pub fn validate(&self, needed_splits: &[SceneSplit]) -> Result<(), ConfigError> {
+        let mut checks = ConfigChecks::default();
+        for (split, key, scenes) in [
+            (SceneSplit::Train, "train_scenes", self.train_scenes),
+            (
+                SceneSplit::ValUnseen,
+                "val_unseen_scenes",
+                self.val_unseen_scenes,
+            ),
+        ] {
+            if needed_splits.contains(&split) {
+                checks.count(key, scenes as u64, 1, 10_000);
+            }
+        }
+        checks.nested("house", self.house.validate());
+        checks.finish()
     }
 }
 
