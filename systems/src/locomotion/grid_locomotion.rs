@@ -111,6 +111,7 @@ mod tests {
             &AgentBody::default(),
             &NavigationConfig::default(),
         )
+        .unwrap()
     }
 
     #[test]
@@ -174,7 +175,8 @@ mod tests {
             &scene(&parts),
             &AgentBody::default(),
             &NavigationConfig::default(),
-        );
+        )
+        .unwrap();
         // The box's long side faces +z in its own frame; in the world its normal is turned by yaw.
         let normal = Vec2::new(yaw.sin(), yaw.cos());
         let along = Vec2::new(yaw.cos(), -yaw.sin());
@@ -199,7 +201,8 @@ mod tests {
             &house(),
             &AgentBody::default(),
             &NavigationConfig::default(),
-        );
+        )
+        .unwrap();
         let island = grid.largest_island().unwrap();
         let mut rng = Pcg64Mcg::seed_from_u64(17);
         for _ in 0..20_000 {

@@ -174,7 +174,7 @@ mod tests {
                 .fold(f32::INFINITY, f32::min)
                 - body.radius
         };
-        let grid = NavigationGrid::from_scene(&scene, &body, &NavigationConfig::default());
+        let grid = NavigationGrid::from_scene(&scene, &body, &NavigationConfig::default()).unwrap();
         let rapier = RapierLocomotion::from_scene(&scene, &body);
 
         let step = body.step_length;
@@ -227,7 +227,7 @@ mod tests {
     fn rapier_slides_along_a_wall_like_the_grid() {
         let body = AgentBody::default();
         let scene = scene(&walled_room(Vec2::ZERO, Vec2::new(6.0, 4.0), 0.2));
-        let grid = NavigationGrid::from_scene(&scene, &body, &NavigationConfig::default());
+        let grid = NavigationGrid::from_scene(&scene, &body, &NavigationConfig::default()).unwrap();
         let rapier = RapierLocomotion::from_scene(&scene, &body);
         let from = Vec2::new(5.6, 2.0);
         for degrees in [0.0f32, 30.0, 45.0, 60.0, -45.0] {

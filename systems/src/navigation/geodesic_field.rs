@@ -658,6 +658,7 @@ mod tests {
             &AgentBody::default(),
             &NavigationConfig::default(),
         )
+        .unwrap()
     }
 
     /// Whether `measured` is within 2 % + 5 cm of `truth`, the accuracy the fields promise.
@@ -814,7 +815,8 @@ mod tests {
             &house(),
             &AgentBody::default(),
             &NavigationConfig::default(),
-        );
+        )
+        .unwrap();
         let island = grid.largest_island().unwrap();
         let mut rng = Pcg64Mcg::seed_from_u64(3);
         let points: Vec<Vec2> = (0..12)
@@ -975,7 +977,8 @@ mod tests {
             &house(),
             &AgentBody::default(),
             &NavigationConfig::default(),
-        );
+        )
+        .unwrap();
         let field = GeodesicField::to_point(&grid, Vec2::new(1.0, 1.0)).unwrap();
         let mut rng = Pcg64Mcg::seed_from_u64(11);
         let mut reached = 0;
@@ -1004,7 +1007,8 @@ mod tests {
             &house(),
             &AgentBody::default(),
             &NavigationConfig::default(),
-        );
+        )
+        .unwrap();
         assert_eq!(grid.dimensions(), (160, 120));
         let field = GeodesicField::to_point(&grid, Vec2::new(1.0, 1.0)).unwrap();
         let cells = 160 * 120;

@@ -10,7 +10,7 @@ mod plugin;
 pub(crate) mod test_scenes;
 
 pub use geodesic_field::GeodesicField;
-pub use navigation_grid::{IslandId, NavigationConfig, NavigationConfigError, NavigationGrid};
+pub use navigation_grid::{IslandId, NavigationConfig, NavigationGrid};
 pub use plugin::{
     NavigationLibrary, NavigationPlugin, NavigationSystems, OracleHintsWanted,
     compute_oracle_hints, measure_goal_distance,

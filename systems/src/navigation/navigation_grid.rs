@@ -1,7 +1,7 @@
 use glam::Vec2;
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
-use vxn_components::{AgentBody, Rect, Scene};
+use vxn_components::{AgentBody, ConfigChecks, ConfigError, Rect, Scene};
 
 use super::floor_plan::{FloorPlan, floor_bounds};
 use super::grid_layout::GridLayout;
@@ -28,27 +28,20 @@ impl Default for NavigationConfig {
     }
 }
 
-/// Why a [`NavigationConfig`] cannot be used.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-pub enum NavigationConfigError {
-    /// `cell_size` is not a positive, finite number.
-    #[error("navigation cell_size must be a positive number of metres, got {0}")]
-    CellSize(f32),
-    /// `max_climb` is negative or not finite.
-    #[error("navigation max_climb must be a finite, non-negative number of metres, got {0}")]
-    MaxClimb(f32),
-}
-
 impl NavigationConfig {
-    /// Checks that the values can build a grid.
-    pub fn validate(&self) -> Result<(), NavigationConfigError> {
-        if !(self.cell_size > 0.0 && self.cell_size.is_finite()) {
-            return Err(NavigationConfigError::CellSize(self.cell_size));
-        }
-        if !(self.max_climb >= 0.0 && self.max_climb.is_finite()) {
-            return Err(NavigationConfigError::MaxClimb(self.max_climb));
-        }
-        Ok(())
+    /// Checks that the values can build a grid for `body`: obstacles are found between
+    /// `max_climb` and the body's height, so `max_climb` may not exceed it. On failure gives the
+    /// key (relative to the table) and what was expected.
+    pub fn validate(&self, body: &AgentBody) -> Result<(), ConfigError> {
+        let mut checks = ConfigChecks::default();
+        checks.number("cell_size", f64::from(self.cell_size), 0.01, 1.0);
+        checks.number(
+            "max_climb",
+            f64::from(self.max_climb),
+            0.0,
+            f64::from(body.height),
+        );
+        checks.finish()
     }
 }
 
@@ -98,28 +91,27 @@ impl NavigationGrid {
     /// - its centre is not inside a closed solid (a thick wall, a tall cabinet): the first surface
     ///   straight above it must not face upwards.
     ///
-    /// Panics if `config` fails [`NavigationConfig::validate`] (check user input with it first).
+    /// Fails when `config` fails [`NavigationConfig::validate`] for `body`, with the key relative
+    /// to the navigation table.
     pub fn from_scene(
         scene: &Scene,
         body: &AgentBody,
         config: &NavigationConfig,
-    ) -> NavigationGrid {
-        if let Err(error) = config.validate() {
-            panic!("{error} (validate user configuration with NavigationConfig::validate)");
-        }
+    ) -> Result<NavigationGrid, ConfigError> {
+        config.validate(body)?;
         let layout = match floor_bounds(&scene.mesh, config.max_climb) {
             Some(bounds) => GridLayout::covering(bounds, config.cell_size),
             None => GridLayout::empty(config.cell_size),
         };
         let plan = FloorPlan::from_mesh(&scene.mesh, &layout, body, config.max_climb);
         let (islands, island_cells) = label_islands(&layout, &plan.navigable);
-        NavigationGrid {
+        Ok(NavigationGrid {
             layout,
             body_radius: body.radius,
             islands,
             island_cells,
             obstacle_normals: plan.obstacle_normals,
-        }
+        })
     }
 
     /// Edge of the cells, metres.
@@ -441,6 +433,7 @@ mod tests {
             &AgentBody::default(),
             &NavigationConfig::default(),
         )
+        .unwrap()
     }
 
     /// Two 5 × 4 m rooms side by side, split by a solid 0.2 m wall at x ∈ [4.9, 5.1].
@@ -635,20 +628,36 @@ mod tests {
     }
 
     #[test]
-    fn invalid_configurations_are_reported() {
+    fn invalid_configurations_are_reported_not_built() {
         let config = |cell_size, max_climb| NavigationConfig {
             cell_size,
             max_climb,
         };
-        assert_eq!(config(0.1, 0.05).validate(), Ok(()));
+        let body = AgentBody::default();
+        assert_eq!(config(0.1, 0.05).validate(&body), Ok(()));
         assert_eq!(
-            config(0.0, 0.05).validate(),
-            Err(NavigationConfigError::CellSize(0.0))
+            config(0.0, 0.05).validate(&body),
+            Err(ConfigError::new(
+                "cell_size",
+                "expected a number from 0.01 to 1, found 0"
+            ))
         );
-        assert!(config(f32::NAN, 0.05).validate().is_err());
+        assert!(config(f32::NAN, 0.05).validate(&body).is_err());
         assert_eq!(
-            config(0.1, -1.0).validate(),
-            Err(NavigationConfigError::MaxClimb(-1.0))
+            config(0.1, -1.0).validate(&body),
+            Err(ConfigError::new(
+                "max_climb",
+                "expected a number from 0 to 1.5, found -1"
+            ))
+        );
+        let above_the_body = NavigationGrid::from_scene(
+            &scene(&walled_room(Vec2::ZERO, Vec2::new(4.0, 4.0), 0.2)),
+            &body,
+            &config(0.1, 2.0),
+        );
+        assert_eq!(
+            above_the_body.unwrap_err().key.as_deref(),
+            Some("max_climb")
         );
     }
 }

@@ -47,7 +47,7 @@ fn house(seed: u64) -> Scene {
 /// seeded headings.
 fn navigable_cameras(scene: &Scene, count: usize, seed: u64) -> Vec<PanoramaCamera> {
     let body = AgentBody::default();
-    let grid = NavigationGrid::from_scene(scene, &body, &NavigationConfig::default());
+    let grid = NavigationGrid::from_scene(scene, &body, &NavigationConfig::default()).unwrap();
     let island = grid
         .largest_island()
         .expect("the house has navigable space");

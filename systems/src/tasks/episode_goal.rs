@@ -95,7 +95,8 @@ mod tests {
         parts.extend(walled_room(Vec2::new(5.0, 0.0), Vec2::new(9.0, 4.0), 0.2));
         let scene = scene(&parts);
         let grid =
-            NavigationGrid::from_scene(&scene, &AgentBody::default(), &NavigationConfig::default());
+            NavigationGrid::from_scene(&scene, &AgentBody::default(), &NavigationConfig::default())
+                .unwrap();
         (scene, grid)
     }
 

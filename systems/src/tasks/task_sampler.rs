@@ -681,7 +681,8 @@ mod tests {
             &scene,
             &vxn_components::AgentBody::default(),
             &crate::navigation::NavigationConfig::default(),
-        );
+        )
+        .unwrap();
         let sampler = TaskSampler::new(EpisodeSamplingConfig::default());
         let pool = sampler.build_pool(&scene, &grid, 0);
         let view = SamplingScene {

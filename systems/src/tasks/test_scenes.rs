@@ -334,7 +334,7 @@ pub fn sampling_worlds() -> &'static [(Scene, NavigationGrid)] {
             .into_iter()
             .chain(generated)
             .map(|scene| {
-                let grid = NavigationGrid::from_scene(&scene, &body, &config);
+                let grid = NavigationGrid::from_scene(&scene, &body, &config).unwrap();
                 (scene, grid)
             })
             .collect()
