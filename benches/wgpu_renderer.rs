@@ -31,7 +31,8 @@ fn wgpu_renderer(criterion: &mut Criterion) {
     );
     renderer.load_scenes(std::slice::from_ref(&scene));
     let body = AgentBody::default();
-    let grid = NavigationGrid::from_scene(&scene, &body, &NavigationConfig::default());
+    let grid = NavigationGrid::from_scene(&scene, &body, &NavigationConfig::default())
+        .expect("the default navigation settings are valid");
     let island = grid
         .largest_island()
         .expect("the house has navigable space");

@@ -67,7 +67,8 @@ fn main() -> ExitCode {
         arguments.seed,
     );
     let body = AgentBody::default();
-    let grid = NavigationGrid::from_scene(&scene, &body, &NavigationConfig::default());
+    let grid = NavigationGrid::from_scene(&scene, &body, &NavigationConfig::default())
+        .expect("the default navigation settings are valid");
     let island = grid
         .largest_island()
         .expect("the house has navigable space");

@@ -9,7 +9,7 @@ use vxn_agents::{AgentError, AgentResult, Policy, PolicyBatch, SlotObservations}
 use vxn_components::{Action, ChosenAction, EpisodeSlot, OracleHint, TargetDescription, Task};
 use vxn_systems::acoustics::AudioObservations;
 use vxn_systems::episodes::ActiveEpisode;
-use vxn_systems::navigation::OracleHintsWanted;
+use vxn_systems::oracle::OracleHintsWanted;
 use vxn_systems::render::VisualObservations;
 use vxn_systems::{Plugin, SimulationApp, StepClock, StepSet, report_failure};
 

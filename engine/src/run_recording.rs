@@ -81,6 +81,13 @@ impl RunRecording {
     }
 }
 
+/// The systems of the run's recording.
+#[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum RunRecordingSystems {
+    /// Records the episodes that began in this step's Reset.
+    Starts,
+}
+
 /// Adds the recording systems for the recording it carries; when it records images, the render
 /// plugin must be added too. A recording error (a full disk, say) is the step's failure.
 pub struct RunRecordingPlugin {
@@ -99,7 +106,9 @@ impl Plugin for RunRecordingPlugin {
         )
         .add_systems(
             StepSet::Observe,
-            record_starts.pipe(report_failure("run_recording::record_starts")),
+            record_starts
+                .pipe(report_failure("run_recording::record_starts"))
+                .in_set(RunRecordingSystems::Starts),
         );
         if records_images {
             app.add_systems(
@@ -107,7 +116,7 @@ impl Plugin for RunRecordingPlugin {
                 record_images
                     .pipe(report_failure("run_recording::record_images"))
                     .after(RenderSystems::Panoramas)
-                    .after(record_starts),
+                    .after(RunRecordingSystems::Starts),
             );
         }
     }

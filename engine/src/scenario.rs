@@ -7,7 +7,9 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 use vxn_agents::PolicyKind;
-use vxn_components::{AgentBody, ConfigChecks, ConfigError, RewardWeights, Split, Task, TaskRules};
+use vxn_components::{
+    AgentBody, ConfigChecks, ConfigError, RewardWeights, SceneSplit, Split, Task, TaskRules,
+};
 use vxn_systems::acoustics::AudioConfig;
 use vxn_systems::locomotion::LocomotionMode;
 use vxn_systems::navigation::NavigationConfig;
@@ -183,7 +185,7 @@ impl Scenario {
     fn validate(&self) -> Result<(), ConfigError> {
         let mut checks = ConfigChecks::default();
         checks.require("name", !self.name.trim().is_empty(), "a non-empty name");
-        checks.nested("world", self.world.validate());
+        checks.nested("world", self.world.validate(&self.splits_with_scenes()));
         checks.nested("navigation", self.navigation.validate(&self.agent));
         checks.nested("agent", self.agent.validate());
         checks.nested("rules", self.rules.validate());
@@ -197,34 +199,27 @@ impl Scenario {
         }
         checks.nested("run", self.run.validate(self.render.as_ref()));
         checks.nested("bench", self.bench.validate());
-        self.check_scene_counts(&mut checks);
         checks.finish()
     }
 
-    /// Train scenes are needed by any split but val_unseen and by the bench's stream; val_unseen
-    /// scenes by the val_unseen split.
-    fn check_scene_counts(&self, checks: &mut ConfigChecks) {
+    /// The splits whose scenes the scenario needs: train for any evaluated split but val_unseen
+    /// (val_seen episodes are held-out episodes of train scenes) and for the bench's stream;
+    /// val_unseen for the val_unseen split.
+    fn splits_with_scenes(&self) -> Vec<SceneSplit> {
         let needs_train = self
             .run
             .splits
             .iter()
-            .any(|split| *split != Split::ValUnseen);
-        if needs_train || !self.bench.tasks.is_empty() {
-            checks.count(
-                "world.train_scenes",
-                self.world.train_scenes as u64,
-                1,
-                10_000,
-            );
-        }
-        if self.run.splits.contains(&Split::ValUnseen) {
-            checks.count(
-                "world.val_unseen_scenes",
-                self.world.val_unseen_scenes as u64,
-                1,
-                10_000,
-            );
-        }
+            .any(|split| *split != Split::ValUnseen)
+            || !self.bench.tasks.is_empty();
+        let needs_val_unseen = self.run.splits.contains(&Split::ValUnseen);
+        [
+            (needs_train, SceneSplit::Train),
+            (needs_val_unseen, SceneSplit::ValUnseen),
+        ]
+        .into_iter()
+        .filter_map(|(needed, split)| needed.then_some(split))
+        .collect()
     }
 }
 

@@ -11,6 +11,7 @@ use vxn_systems::episodes::{ActiveEpisode, EpisodeSource, EpisodesPlugin, spawn_
 use vxn_systems::locomotion::{Locomotion, LocomotionMode, LocomotionPlugin, RapierLocomotion};
 use vxn_systems::metrics::{MetricsPlugin, MetricsSummary};
 use vxn_systems::navigation::{NavigationGrid, NavigationLibrary, NavigationPlugin};
+use vxn_systems::oracle::OraclePlugin;
 use vxn_systems::render::{ObservationRenderer, RenderError, RenderPlugin, RenderWorld};
 use vxn_systems::reward::RewardPlugin;
 use vxn_systems::scene::SceneLibrary;
@@ -77,6 +78,7 @@ impl Plugin for DefaultPlugins {
             .add_plugin(EpisodesPlugin)
             .add_plugin(LocomotionPlugin)
             .add_plugin(NavigationPlugin)
+            .add_plugin(OraclePlugin)
             .add_plugin(RewardPlugin)
             .add_plugin(MetricsPlugin);
         spawn_slots(&mut app.world, self.slots, self.seed);

@@ -9,7 +9,7 @@ mod source;
 mod tests;
 
 pub use plugin::{
-    EpisodeContext, EpisodeSystems, EpisodesPlugin, episode_started_this_step, reset_ended_episodes,
+    EpisodeContext, EpisodeSystems, EpisodesPlugin, reset_ended_episodes,
 };
 pub use prepared_episode::PreparedEpisode;
 pub use slot::{ActiveEpisode, SlotOrder, SlotRandom, spawn_slots};

@@ -122,15 +122,3 @@ fn begin_episode(prepared: Arc<PreparedEpisode>, state: &mut SlotStateItem, step
     state.active.started_at_step = step;
     state.active.started_count += 1;
 }
-
-/// The episode `active` began in this step's Reset, if it began one: what the domains' reset
-/// systems (in Reset, after [`EpisodeSystems::Reset`]) put their components at the start of.
-pub fn episode_started_this_step<'a>(
-    active: &'a ActiveEpisode,
-    clock: &StepClock,
-) -> Option<&'a PreparedEpisode> {
-    if !active.is_new(clock, StepSet::Reset) {
-        return None;
-    }
-    active.current.as_deref()
-}

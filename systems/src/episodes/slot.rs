@@ -47,7 +47,15 @@ impl ActiveEpisode {
     /// action (see [`ActiveEpisode::actions_taken`]). Observe uses it to render goal images and hear goal
     /// sounds once per episode; Act uses it to tell a policy to forget the slot's last episode.
     pub fn is_new(&self, clock: &StepClock, stage: StepSet) -> bool {
-        self.current.is_some() && self.actions_taken(clock, stage) == 0
+        self.new_episode(clock, stage).is_some()
+    }
+
+    /// The current episode when it is new (see [`ActiveEpisode::is_new`]): what the domains'
+    /// reset systems, in Reset after [`crate::episodes::EpisodeSystems::Reset`], put their
+    /// components at the start of.
+    pub fn new_episode(&self, clock: &StepClock, stage: StepSet) -> Option<&PreparedEpisode> {
+        let current = self.current.as_deref()?;
+        (self.actions_taken(clock, stage) == 0).then_some(current)
     }
 }
 

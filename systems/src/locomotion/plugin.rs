@@ -6,7 +6,7 @@ use vxn_components::{
 };
 
 use super::{MoveOutcome, RapierLocomotion, move_on_grid};
-use crate::episodes::{ActiveEpisode, EpisodeSystems, episode_started_this_step};
+use crate::episodes::{ActiveEpisode, EpisodeSystems};
 use crate::navigation::{NavigationGrid, NavigationLibrary, NavigationSystems};
 use crate::{Plugin, SimulationApp, StepClock, StepSet};
 
@@ -142,7 +142,7 @@ pub fn reset_agent_poses(
     agents
         .par_iter_mut()
         .for_each(|(active, mut pose, mut collisions, mut progress)| {
-            let Some(prepared) = episode_started_this_step(active, &clock) else {
+            let Some(prepared) = active.new_episode(&clock, StepSet::Reset) else {
                 return;
             };
             *pose =

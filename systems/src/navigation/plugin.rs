@@ -3,7 +3,7 @@ use glam::Vec2;
 use vxn_components::{AgentPose, EpisodeProgress, GoalDistance, SceneId, TaskRules};
 
 use super::NavigationGrid;
-use crate::episodes::{ActiveEpisode, EpisodeSystems, episode_started_this_step};
+use crate::episodes::{ActiveEpisode, EpisodeSystems};
 use crate::{Plugin, SimulationApp, StepClock, StepSet};
 
 /// One navigation grid per scene of the scene library, indexed by [`SceneId`].
@@ -102,7 +102,7 @@ pub fn reset_goal_distance(
     agents
         .par_iter_mut()
         .for_each(|(active, mut distance, mut progress)| {
-            let Some(prepared) = episode_started_this_step(active, &clock) else {
+            let Some(prepared) = active.new_episode(&clock, StepSet::Reset) else {
                 return;
             };
             let episode = &prepared.episode;

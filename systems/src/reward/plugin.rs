@@ -4,7 +4,7 @@ use vxn_components::{
 };
 
 use super::{RewardInputs, step_reward};
-use crate::episodes::{ActiveEpisode, EpisodeSystems, episode_started_this_step};
+use crate::episodes::{ActiveEpisode, EpisodeSystems};
 use crate::geometry::voxel_of;
 use crate::{Plugin, SimulationApp, StepClock, StepSet};
 
@@ -71,7 +71,7 @@ pub fn reset_visited_voxels(
     mut agents: Query<(&ActiveEpisode, &mut VisitedVoxels)>,
 ) {
     agents.par_iter_mut().for_each(|(active, mut visited)| {
-        let Some(prepared) = episode_started_this_step(active, &clock) else {
+        let Some(prepared) = active.new_episode(&clock, StepSet::Reset) else {
             return;
         };
         visited.voxels.clear();
