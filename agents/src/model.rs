@@ -9,123 +9,14 @@ use candle_nn::{Init, VarBuilder, VarMap};
 use serde::{Deserialize, Serialize};
 use vxn_components::Task;
 
-use crate::inputs::{NO_PREVIOUS_ACTION, ObservationLayout, Observations, Targets};
+use crate::architecture::{Architecture, Preset};
+use crate::heads::PolicyOutput;
+use crate::inputs::{EpisodeInputs, ObservationLayout, StepInputs};
 use crate::nn::seeded_var_builder;
+use crate::perception::PerceptionConfig;
 use crate::seq2seq::{Seq2Seq, Seq2SeqConfig, Seq2SeqState};
-use crate::vienna::{ModuleTimings, PerceptionConfig, Vienna, ViennaConfig, ViennaState};
+use crate::vienna::{ModuleTimings, Vienna, ViennaConfig, ViennaState};
 use crate::{AgentError, AgentResult};
-
-/// One step's inputs for some rows, each row continuing one state slot.
-#[derive(Clone, Copy, Debug)]
-pub struct StepInputs<'a> {
-    /// The state slot of each row (distinct).
-    pub slots: &'a [usize],
-    /// The task of each row's episode.
-    pub tasks: &'a [Task],
-    /// True where the row's episode begins at this step (its slot's memory resets).
-    pub episode_starts: &'a [bool],
-    /// Observations `[rows, …]`.
-    pub observations: &'a Observations,
-    /// `[rows]` u32, [`NO_PREVIOUS_ACTION`] at an episode's first step.
-    pub previous_actions: &'a Tensor,
-    /// The targets of the starting rows only, in row order.
-    pub targets: &'a Targets,
-}
-
-/// Whole episodes from their first step, padded at the end to a common length.
-#[derive(Clone, Copy, Debug)]
-pub struct EpisodeInputs<'a> {
-    /// The task of each episode.
-    pub tasks: &'a [Task],
-    /// Observations `[episodes, steps, …]`.
-    pub observations: &'a Observations,
-    /// `[episodes, steps]` u32, [`NO_PREVIOUS_ACTION`] at step 0.
-    pub previous_actions: &'a Tensor,
-    /// One target per episode.
-    pub targets: &'a Targets,
-}
-
-/// A policy's outputs: action logits (STOP last) and state values.
-#[derive(Clone, Debug)]
-pub struct PolicyOutput {
-    /// `[rows, 13]` for a step, `[episodes, steps, 13]` for episodes.
-    pub logits: Tensor,
-    /// `[rows]` or `[episodes, steps]`.
-    pub values: Tensor,
-}
-
-/// Checks a step's inputs against `slot_count` slots; returns the number of rows.
-pub(crate) fn check_step_inputs(inputs: &StepInputs, slot_count: usize) -> AgentResult<usize> {
-    let rows = inputs.slots.len();
-    if rows == 0 || inputs.tasks.len() != rows || inputs.episode_starts.len() != rows {
-        return Err(AgentError::Input(format!(
-            "{rows} slots, {} tasks and {} episode-start flags: need equal, positive counts",
-            inputs.tasks.len(),
-            inputs.episode_starts.len()
-        )));
-    }
-    let mut seen = vec![false; slot_count];
-    for &slot in inputs.slots {
-        if slot >= slot_count || std::mem::replace(&mut seen[slot], true) {
-            return Err(AgentError::Input(format!(
-                "slot {slot} is out of range (of {slot_count}) or repeated"
-            )));
-        }
-    }
-    check_actions(inputs.previous_actions, &[rows])?;
-    let starting: Vec<Task> = (0..rows)
-        .filter(|&row| inputs.episode_starts[row])
-        .map(|row| inputs.tasks[row])
-        .collect();
-    if inputs.targets.tasks != starting {
-        return Err(AgentError::Input(format!(
-            "targets for tasks {:?} given, the starting rows have {starting:?}",
-            inputs.targets.tasks
-        )));
-    }
-    Ok(rows)
-}
-
-/// Checks whole-episode inputs; returns `(episodes, steps)`.
-pub(crate) fn check_episode_inputs(inputs: &EpisodeInputs) -> AgentResult<(usize, usize)> {
-    let (episodes, steps) = inputs.previous_actions.dims2().map_err(|_| {
-        AgentError::Input(format!(
-            "previous actions have shape {:?}, [episodes, steps] expected",
-            inputs.previous_actions.dims()
-        ))
-    })?;
-    if episodes == 0 || steps == 0 || inputs.tasks.len() != episodes {
-        return Err(AgentError::Input(format!(
-            "{} tasks for {episodes} episodes of {steps} steps",
-            inputs.tasks.len()
-        )));
-    }
-    check_actions(inputs.previous_actions, &[episodes, steps])?;
-    if inputs.targets.tasks != inputs.tasks {
-        return Err(AgentError::Input(format!(
-            "targets for tasks {:?} given, the episodes have {:?}",
-            inputs.targets.tasks, inputs.tasks
-        )));
-    }
-    Ok((episodes, steps))
-}
-
-fn check_actions(actions: &Tensor, dims: &[usize]) -> AgentResult<()> {
-    if actions.dtype() != DType::U32 || actions.dims() != dims {
-        return Err(AgentError::Input(format!(
-            "previous actions are {:?} {:?}, u32 {dims:?} expected",
-            actions.dtype(),
-            actions.dims()
-        )));
-    }
-    let largest = actions.flatten_all()?.max(0)?.to_scalar::<u32>()?;
-    if largest > NO_PREVIOUS_ACTION {
-        return Err(AgentError::Input(format!(
-            "previous action {largest} is not an action (0..=12) nor {NO_PREVIOUS_ACTION}"
-        )));
-    }
-    Ok(())
-}
 
 /// Which network a model is, with its settings (the JSON beside a checkpoint).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -136,6 +27,14 @@ pub enum ModelConfig {
 }
 
 impl ModelConfig {
+    /// The network `architecture` at the size of `preset`.
+    pub fn preset(architecture: Architecture, preset: Preset) -> Self {
+        match architecture {
+            Architecture::Vienna => ModelConfig::Vienna(ViennaConfig::preset(preset)),
+            Architecture::Seq2Seq => ModelConfig::Seq2Seq(Seq2SeqConfig::preset(preset)),
+        }
+    }
+
     /// What the network senses and serves.
     pub fn perception(&self) -> &PerceptionConfig {
         match self {
@@ -160,11 +59,11 @@ impl ModelConfig {
         }
     }
 
-    /// The network's name in reports.
-    pub fn architecture(&self) -> &'static str {
+    /// Which network this is.
+    pub fn architecture(&self) -> Architecture {
         match self {
-            ModelConfig::Vienna(_) => "vienna",
-            ModelConfig::Seq2Seq(_) => "seq2seq",
+            ModelConfig::Vienna(_) => Architecture::Vienna,
+            ModelConfig::Seq2Seq(_) => Architecture::Seq2Seq,
         }
     }
 
@@ -407,6 +306,7 @@ impl SimpleBackend for ShapeRecorder {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::inputs::Targets;
     use crate::test_support::tiny_vienna;
 
     #[test]

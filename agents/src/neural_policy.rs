@@ -1,8 +1,9 @@
 use candle_core::Tensor;
 use vxn_components::{Action, Task};
 
-use crate::inputs::{NO_PREVIOUS_ACTION, Observations, Target, Targets};
-use crate::model::{ModelState, NavigationModel, StepInputs};
+use crate::architecture::Architecture;
+use crate::inputs::{NO_PREVIOUS_ACTION, Observations, StepInputs, Target, Targets};
+use crate::model::{ModelState, NavigationModel};
 use crate::policy::SlotObservations;
 use crate::vienna::ModuleTimings;
 use crate::{AgentError, AgentResult, Policy, PolicyBatch};
@@ -26,8 +27,8 @@ impl NeuralPolicy {
     /// One model for every task it serves (MT), over `slots` slots.
     pub fn multitask(model: NavigationModel, slots: usize) -> Self {
         let name = match model.config().architecture() {
-            "vienna" => "vienna_mt",
-            _ => "seq2seq_mt",
+            Architecture::Vienna => "vienna_mt",
+            Architecture::Seq2Seq => "seq2seq_mt",
         };
         Self::from_members(name, vec![model], slots)
     }
@@ -45,12 +46,13 @@ impl NeuralPolicy {
                 }
             }
         }
-        let architectures: Vec<&str> = models.iter().map(|m| m.config().architecture()).collect();
+        let architectures: Vec<Architecture> =
+            models.iter().map(|m| m.config().architecture()).collect();
         let name = match architectures.first() {
-            Some(first) if architectures.iter().all(|a| a == first) && *first == "vienna" => {
-                "vienna_st"
-            }
-            Some(first) if architectures.iter().all(|a| a == first) => "seq2seq_st",
+            Some(&first) if architectures.iter().all(|&other| other == first) => match first {
+                Architecture::Vienna => "vienna_st",
+                Architecture::Seq2Seq => "seq2seq_st",
+            },
             _ => {
                 return Err(AgentError::Config(
                     "single-task policies need models of one architecture".into(),

@@ -90,8 +90,8 @@ mod tests {
 
     use super::*;
     use crate::ModelConfig;
+    use crate::perception::ImageBackboneConfig;
     use crate::test_support::tiny_vienna;
-    use crate::vienna::ImageBackboneConfig;
 
     /// A tiny model whose visual and depth encoders are ResNet50s of base width 2.
     fn resnet_model() -> NavigationModel {

@@ -7,12 +7,11 @@ use candle_nn::{Embedding, LSTM, Linear, Module, RNN, VarBuilder, embedding, lin
 use serde::{Deserialize, Serialize};
 use vxn_components::{ACTION_COUNT, SUB_VIEW_COUNT, Task};
 
-use crate::model::{
-    EpisodeInputs, PolicyOutput, StepInputs, check_episode_inputs, check_step_inputs,
-};
-use crate::vienna::{
-    ActionHead, IntraModalEncoders, PerceptionConfig, SensorFeatures, TargetDescriptionEncoder,
-    ValueHead,
+use crate::architecture::Preset;
+use crate::heads::{ActionHead, PolicyOutput, ValueHead};
+use crate::inputs::{EpisodeInputs, StepInputs, check_episode_inputs, check_step_inputs};
+use crate::perception::{
+    IntraModalEncoders, PerceptionConfig, SensorFeatures, TargetEmbeddingEncoder,
 };
 use crate::{AgentError, AgentResult};
 
@@ -25,28 +24,10 @@ pub struct Seq2SeqConfig {
 }
 
 impl Seq2SeqConfig {
-    /// The paper-sized baseline ([`PerceptionConfig::paper`]).
-    pub fn paper() -> Self {
+    /// The baseline of `preset`: its perception ([`PerceptionConfig::preset`]).
+    pub fn preset(preset: Preset) -> Self {
         Self {
-            perception: PerceptionConfig::paper(),
-        }
-    }
-
-    /// The CPU-sized baseline ([`PerceptionConfig::cpu_small`]).
-    pub fn cpu_small() -> Self {
-        Self {
-            perception: PerceptionConfig::cpu_small(),
-        }
-    }
-
-    /// A preset by name (`cpu-small`, `paper`).
-    pub fn preset(name: &str) -> AgentResult<Self> {
-        match name {
-            "cpu-small" => Ok(Self::cpu_small()),
-            "paper" => Ok(Self::paper()),
-            other => Err(AgentError::Config(format!(
-                "unknown preset {other:?}; known: cpu-small, paper"
-            ))),
+            perception: PerceptionConfig::preset(preset),
         }
     }
 
@@ -69,7 +50,8 @@ impl Seq2SeqConfig {
 pub struct Seq2Seq {
     config: Seq2SeqConfig,
     pub intra_modal_encoders: IntraModalEncoders,
-    pub target_description: TargetDescriptionEncoder,
+    /// Builds `G` and `g`; named after the paper's "target description".
+    pub target_description: TargetEmbeddingEncoder,
     pub observation_projection: Linear,
     pub action_embedding: Embedding,
     pub planner: LSTM,
@@ -89,7 +71,7 @@ impl Seq2Seq {
                 perception,
                 vb.pp("intra_modal_encoders"),
             )?,
-            target_description: TargetDescriptionEncoder::new(
+            target_description: TargetEmbeddingEncoder::new(
                 perception,
                 vb.pp("target_description"),
             )?,
@@ -132,10 +114,10 @@ impl Seq2Seq {
         let features = self
             .intra_modal_encoders
             .forward(inputs.observations, rows)?;
-        let description = self
+        let embedding = self
             .target_description
             .forward(inputs.targets, &self.intra_modal_encoders)?;
-        let target_mean = description
+        let target_mean = embedding
             .mean
             .unsqueeze(1)?
             .broadcast_as((episodes, steps, d))?
@@ -177,10 +159,10 @@ impl Seq2Seq {
             .filter(|&row| inputs.episode_starts[row])
             .collect();
         if !starting.is_empty() {
-            let description = self
+            let embedding = self
                 .target_description
                 .forward(inputs.targets, &self.intra_modal_encoders)?;
-            let means = description.mean.flatten_all()?.to_vec1::<f32>()?;
+            let means = embedding.mean.flatten_all()?.to_vec1::<f32>()?;
             for (index, &row) in starting.iter().enumerate() {
                 state.slots[inputs.slots[row]] = Seq2SeqMemory {
                     task: Some(inputs.tasks[row]),

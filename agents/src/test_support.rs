@@ -9,20 +9,11 @@ use crate::inputs::{
     ImageSize, NO_PREVIOUS_ACTION, ObservationLayout, Observations, SpectrogramSize, Target,
     Targets,
 };
-use crate::nn::ConvLayerConfig;
-use crate::vienna::{
+use crate::perception::{
     EncoderConfig, ImageBackboneConfig, LanguageConfig, Modalities, PerceptionConfig,
-    TargetDescriptionVariant, ViennaConfig,
+    TargetEmbeddingVariant, conv,
 };
-
-fn conv(channels: usize, kernel: usize, stride: usize, padding: usize) -> ConvLayerConfig {
-    ConvLayerConfig {
-        channels,
-        kernel,
-        stride,
-        padding,
-    }
-}
+use crate::vienna::ViennaConfig;
 
 /// A tiny perception: d = 16, 16² RGB-D, 8×8 spectrograms, a 2×2 token grid, N_L = 6.
 pub fn tiny_perception() -> PerceptionConfig {
@@ -31,7 +22,7 @@ pub fn tiny_perception() -> PerceptionConfig {
         hidden_size: 16,
         tasks: Task::ALL.to_vec(),
         modalities: Modalities::ALL,
-        target_description: TargetDescriptionVariant::Augmented,
+        target_description: TargetEmbeddingVariant::Augmented,
         encoders: EncoderConfig {
             visual: ImageBackboneConfig::Compact {
                 layers: image.clone(),

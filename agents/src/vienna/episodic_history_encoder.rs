@@ -1,7 +1,7 @@
 use candle_core::{Result, Tensor};
 use candle_nn::VarBuilder;
 
-use super::config::ViennaConfig;
+use super::vienna_config::ViennaConfig;
 use crate::nn::{KeyValueCache, LayerNorm, SelfAttentionBlock, causal_mask};
 
 /// The episodic history encoder `f_Ehe` (Eq. 6): causal self-attention blocks over the

@@ -1,7 +1,7 @@
 use candle_core::{Result, Tensor};
 use candle_nn::VarBuilder;
 
-use super::config::ViennaConfig;
+use super::vienna_config::ViennaConfig;
 use crate::nn::SelfAttentionBlock;
 
 /// Multisensory integration `f_Msi` (Eq. 4): self-attention blocks over `[ṽ, d̃, h̃]`, giving

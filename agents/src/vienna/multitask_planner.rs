@@ -2,7 +2,7 @@ use candle_core::{Result, Tensor};
 use candle_nn::VarBuilder;
 use vxn_components::Task;
 
-use super::config::ViennaConfig;
+use super::vienna_config::ViennaConfig;
 use crate::nn::{DecoderLayer, KeyValueCache, LayerNorm, TaskGroups, causal_mask};
 
 /// The multitask planner `f_Mtp` (Eq. 9): Transformer decoder layers in which the target

@@ -1,9 +1,8 @@
 use candle_core::{Result, Tensor};
 use candle_nn::VarBuilder;
 
-use super::config::Modalities;
-use super::intra_modal_encoders::SensorFeatures;
 use crate::nn::SingleHeadAttention;
+use crate::perception::{Modalities, SensorFeatures};
 
 /// The target-guided cross-modal encoder (Eq. 3): the target vector `g = avg(G)` attends over
 /// each modality's sub-view features, `ṽ = f_Att(g, V)`, `d̃ = f_Att(g, D)`, `h̃ = f_Att(g, H)`.

@@ -1,20 +1,20 @@
 use candle_core::{D, Result, Tensor};
 use candle_nn::{Linear, Module, VarBuilder, linear, linear_no_bias};
 
-use super::config::ViennaConfig;
-use super::intra_modal_encoders::IntraModalEncoders;
-use super::target_description::{TargetDescription, TargetDescriptionEncoder};
+use super::vienna_config::ViennaConfig;
 use crate::AgentResult;
 use crate::inputs::Targets;
 use crate::nn::{LayerNorm, Mlp};
+use crate::perception::{IntraModalEncoders, TargetEmbedding, TargetEmbeddingEncoder};
 
-/// The target parser (§4.2): builds the augmented target description `G` once per episode and,
+/// The target parser (§4.2): builds the augmented target embedding `G` once per episode and,
 /// at every step, reads it as `N` target queries conditioned on the history,
 /// `Q_t = f_Mha(avg(ẽ_{1:t}), G)` (Eq. 8) — an `N`-head attention whose heads each give one
 /// query.
 #[derive(Clone, Debug)]
 pub struct TargetParser {
-    description: TargetDescriptionEncoder,
+    /// Builds `G` and `g`; named after the paper's "target description".
+    description: TargetEmbeddingEncoder,
     history_norm: LayerNorm,
     target_norm: LayerNorm,
     heads: Vec<QueryHead>,
@@ -46,7 +46,7 @@ impl TargetParser {
             })
             .collect::<Result<_>>()?;
         Ok(Self {
-            description: TargetDescriptionEncoder::new(&config.perception, vb.pp("description"))?,
+            description: TargetEmbeddingEncoder::new(&config.perception, vb.pp("description"))?,
             history_norm: LayerNorm::new(d, vb.pp("history_norm"))?,
             target_norm: LayerNorm::new(d, vb.pp("target_norm"))?,
             heads,
@@ -56,16 +56,16 @@ impl TargetParser {
     }
 
     /// The encoder of `G`.
-    pub fn description(&self) -> &TargetDescriptionEncoder {
+    pub fn description(&self) -> &TargetEmbeddingEncoder {
         &self.description
     }
 
     /// `G` and `g` of `targets`.
-    pub fn describe(
+    pub fn embed_targets(
         &self,
         targets: &Targets,
         encoders: &IntraModalEncoders,
-    ) -> AgentResult<TargetDescription> {
+    ) -> AgentResult<TargetEmbedding> {
         self.description.forward(targets, encoders)
     }
 

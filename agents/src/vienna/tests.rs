@@ -3,8 +3,9 @@ use vxn_components::Task;
 
 use super::*;
 use crate::inputs::Targets;
+use crate::perception::{Modalities, PerceptionConfig, TargetEmbeddingVariant};
 use crate::test_support::{EpisodeData, max_difference, step_by_step, tiny_vienna};
-use crate::{ModelConfig, NavigationModel, Network, StepInputs};
+use crate::{ModelConfig, NavigationModel, Network, Preset, StepInputs};
 
 fn build(config: ViennaConfig, seed: u64) -> NavigationModel {
     NavigationModel::new(ModelConfig::Vienna(config), seed, &Device::Cpu).unwrap()
@@ -43,15 +44,15 @@ fn every_module_gives_its_documented_shape_for_mixed_tasks() {
         assert_eq!(stream.dims(), [rows, 12, d]);
     }
     assert_eq!(features.streams().len(), 3);
-    let description = network
+    let embedding = network
         .target_parser
-        .describe(&data.targets, &network.intra_modal_encoders)
+        .embed_targets(&data.targets, &network.intra_modal_encoders)
         .unwrap();
     let target_tokens = config.perception.target_tokens();
     assert_eq!(target_tokens, 12, "max(N_I = 4, N_A = 12, 1, N_L = 6)");
-    assert_eq!(description.tokens.dims(), [episodes, 4 * target_tokens, d]);
-    assert_eq!(description.mean.dims(), [episodes, d]);
-    let target = description.mean.repeat((steps, 1)).unwrap();
+    assert_eq!(embedding.tokens.dims(), [episodes, 4 * target_tokens, d]);
+    assert_eq!(embedding.mean.dims(), [episodes, d]);
+    let target = embedding.mean.repeat((steps, 1)).unwrap();
     let attended = network
         .target_guided_cross_modal_encoder
         .forward(&target, &features)
@@ -76,7 +77,7 @@ fn every_module_gives_its_documented_shape_for_mixed_tasks() {
     assert_eq!(history.dims(), [episodes, steps, d]);
     let normalised = network
         .target_parser
-        .normalise_targets(&description.tokens)
+        .normalise_targets(&embedding.tokens)
         .unwrap();
     let queries = network
         .target_parser
@@ -288,7 +289,7 @@ fn changing_another_tasks_private_layers_leaves_this_tasks_logits_unchanged() {
 }
 
 #[test]
-fn absent_targets_are_zero_in_the_augmented_description() {
+fn absent_targets_are_zero_in_the_augmented_target_embedding() {
     let config = tiny_vienna();
     let model = build(config.clone(), 13);
     let network = vienna(&model);
@@ -297,12 +298,12 @@ fn absent_targets_are_zero_in_the_augmented_description() {
     let padded = encoder
         .padded_targets(&data.targets, &network.intra_modal_encoders)
         .unwrap();
-    let description = encoder
+    let embedding = encoder
         .forward(&data.targets, &network.intra_modal_encoders)
         .unwrap();
     let target_tokens = config.perception.target_tokens();
     for (task_index, task) in Task::ALL.iter().enumerate() {
-        let section = description
+        let section = embedding
             .tokens
             .narrow(1, task_index * target_tokens, target_tokens)
             .unwrap();
@@ -331,15 +332,15 @@ fn absent_targets_are_zero_in_the_augmented_description() {
         }
     }
     // g = avg(G).
-    let mean = description.tokens.mean(1).unwrap();
-    assert!(max_difference(&mean, &description.mean) <= 1e-6);
+    let mean = embedding.tokens.mean(1).unwrap();
+    assert!(max_difference(&mean, &embedding.mean) <= 1e-6);
 }
 
 #[test]
 fn the_episodic_variants_keep_one_task_section() {
     for variant in [
-        TargetDescriptionVariant::EpisodicTarget,
-        TargetDescriptionVariant::EpisodicTargetWithTaskEmbedding,
+        TargetEmbeddingVariant::EpisodicTarget,
+        TargetEmbeddingVariant::EpisodicTargetWithTaskEmbedding,
     ] {
         let mut config = tiny_vienna();
         config.perception.target_description = variant;
@@ -347,26 +348,26 @@ fn the_episodic_variants_keep_one_task_section() {
         let network = vienna(&model);
         let data = EpisodeData::random(&config.perception, &MIXED, 2, 16);
         let encoder = network.target_parser.description();
-        let description = encoder
+        let embedding = encoder
             .forward(&data.targets, &network.intra_modal_encoders)
             .unwrap();
         let padded = encoder
             .padded_targets(&data.targets, &network.intra_modal_encoders)
             .unwrap();
         assert_eq!(
-            description.tokens.dims()[1],
+            embedding.tokens.dims()[1],
             config.perception.target_tokens()
         );
         for (row, task) in MIXED.iter().enumerate() {
             let own = padded[task.index()].get(row).unwrap();
             let expected = match variant {
-                TargetDescriptionVariant::EpisodicTarget => own,
+                TargetEmbeddingVariant::EpisodicTarget => own,
                 _ => own
                     .broadcast_add(&encoder.task_embeddings().get(task.index()).unwrap())
                     .unwrap(),
             };
             assert_eq!(
-                max_difference(&description.tokens.get(row).unwrap(), &expected),
+                max_difference(&embedding.tokens.get(row).unwrap(), &expected),
                 0.0
             );
         }
@@ -484,11 +485,11 @@ fn the_same_seed_gives_the_same_weights() {
 
 #[test]
 fn configs_round_trip_through_json_and_bad_ones_are_refused() {
-    for config in [
-        ViennaConfig::cpu_small(),
-        ViennaConfig::paper(),
-        tiny_vienna(),
-    ] {
+    for config in Preset::ALL
+        .map(ViennaConfig::preset)
+        .into_iter()
+        .chain([tiny_vienna()])
+    {
         let wrapped = ModelConfig::Vienna(config);
         let text = serde_json::to_string(&wrapped).unwrap();
         assert_eq!(serde_json::from_str::<ModelConfig>(&text).unwrap(), wrapped);
@@ -515,7 +516,6 @@ fn configs_round_trip_through_json_and_bad_ones_are_refused() {
         let error = config.validate().unwrap_err().to_string();
         assert!(error.contains(expected), "{error}");
     }
-    assert!(ViennaConfig::preset("huge").is_err());
 }
 
 /// An imitation set like recorded oracle actions: in each step every sub-view shows a wall at

@@ -5,19 +5,17 @@ use candle_nn::VarBuilder;
 use rayon::prelude::*;
 use vxn_components::Task;
 
-use super::action_head::{ActionHead, ValueHead};
-use super::config::ViennaConfig;
 use super::episodic_history_encoder::EpisodicHistoryEncoder;
-use super::intra_modal_encoders::IntraModalEncoders;
 use super::multisensory_integration::MultisensoryIntegration;
 use super::multitask_planner::MultitaskPlanner;
 use super::navigation_token::NavigationToken;
 use super::target_guided_cross_modal_encoder::TargetGuidedCrossModalEncoder;
 use super::target_parser::TargetParser;
-use crate::model::{
-    EpisodeInputs, PolicyOutput, StepInputs, check_episode_inputs, check_step_inputs,
-};
+use super::vienna_config::ViennaConfig;
+use crate::heads::{ActionHead, PolicyOutput, ValueHead};
+use crate::inputs::{EpisodeInputs, StepInputs, check_episode_inputs, check_step_inputs};
 use crate::nn::{KeyValueCache, attend};
+use crate::perception::IntraModalEncoders;
 use crate::{AgentError, AgentResult};
 
 /// VIENNA (§4): the episodic encoder (intra-modal encoders, target-guided cross-modal encoder,
@@ -86,11 +84,11 @@ impl Vienna {
         let features = self
             .intra_modal_encoders
             .forward(inputs.observations, rows)?;
-        let description = self
+        let embedding = self
             .target_parser
-            .describe(inputs.targets, &self.intra_modal_encoders)?;
-        let normalised_targets = self.target_parser.normalise_targets(&description.tokens)?;
-        let target_mean = description
+            .embed_targets(inputs.targets, &self.intra_modal_encoders)?;
+        let normalised_targets = self.target_parser.normalise_targets(&embedding.tokens)?;
+        let target_mean = embedding
             .mean
             .unsqueeze(1)?
             .broadcast_as((episodes, steps, d))?
@@ -232,15 +230,15 @@ impl Vienna {
         if starting.is_empty() {
             return Ok(());
         }
-        let description = self
+        let embedding = self
             .target_parser
-            .describe(inputs.targets, &self.intra_modal_encoders)?;
+            .embed_targets(inputs.targets, &self.intra_modal_encoders)?;
         let normalised = self
             .target_parser
-            .normalise_targets(&description.tokens)?
+            .normalise_targets(&embedding.tokens)?
             .flatten_all()?
             .to_vec1::<f32>()?;
-        let means = description.mean.flatten_all()?.to_vec1::<f32>()?;
+        let means = embedding.mean.flatten_all()?.to_vec1::<f32>()?;
         let d = self.config.perception.hidden_size;
         let per_slot = normalised.len() / starting.len();
         for (index, &row) in starting.iter().enumerate() {

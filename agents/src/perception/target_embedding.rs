@@ -1,40 +1,45 @@
 use candle_core::{DType, Result, Tensor};
 use candle_nn::{Embedding, Init, Module, VarBuilder, embedding};
-use vxn_components::Task;
+use vxn_components::{ObjectCategory, Task};
 
-use super::config::{CATEGORY_COUNT, PerceptionConfig, TargetDescriptionVariant};
 use super::intra_modal_encoders::IntraModalEncoders;
+use super::perception_config::{PerceptionConfig, TargetEmbeddingVariant};
 use crate::inputs::{Targets, expect_dims};
 use crate::nn::BidirectionalLstm;
 use crate::{AgentError, AgentResult};
 
-/// The target description of some rows: `G` `[rows, M, d]` and its average `g` `[rows, d]`.
+/// The number of object categories `g_T` can name.
+const CATEGORY_COUNT: usize = ObjectCategory::ALL.len();
+
+/// The target embedding of some rows: `G` `[rows, M, d]` and its average `g` `[rows, d]`. The
+/// paper calls `G` the target description; it is the network's encoding of the episode's
+/// target ([`vxn_components::TargetDescription`]).
 #[derive(Clone, Debug)]
-pub struct TargetDescription {
+pub struct TargetEmbedding {
     pub tokens: Tensor,
     pub mean: Tensor,
 }
 
-/// Builds the (augmented) target description `G` of Eq. 7 from each row's target: the goal
+/// Builds the (augmented) target embedding `G` of Eq. 7 from each row's target: the goal
 /// image through `f_Img` (`N_I` tokens), the goal sound through `f_Aud` (12 tokens), the
 /// category as a class vector (1 token), the instruction as bidirectional-LSTM word vectors
 /// (its length); each replicated cyclically to `N_G` tokens, absent tasks zero, with the four
 /// learnable task embeddings `τ_I, τ_A, τ_T, τ_L`.
 #[derive(Clone, Debug)]
-pub struct TargetDescriptionEncoder {
+pub struct TargetEmbeddingEncoder {
     category_embedding: Embedding,
     word_embedding: Embedding,
     instruction_encoder: BidirectionalLstm,
     /// `[4, d]`, rows in the order of [`Task::ALL`] (I, A, T, L).
     task_embeddings: Tensor,
-    variant: TargetDescriptionVariant,
+    variant: TargetEmbeddingVariant,
     tasks: Vec<Task>,
     target_tokens: usize,
     vocabulary_size: usize,
     instruction_tokens: usize,
 }
 
-impl TargetDescriptionEncoder {
+impl TargetEmbeddingEncoder {
     /// The encoder of `config`'s targets.
     pub fn new(config: &PerceptionConfig, vb: VarBuilder) -> Result<Self> {
         let d = config.hidden_size;
@@ -110,10 +115,10 @@ impl TargetDescriptionEncoder {
         &self,
         targets: &Targets,
         encoders: &IntraModalEncoders,
-    ) -> AgentResult<TargetDescription> {
+    ) -> AgentResult<TargetEmbedding> {
         let padded = self.padded_targets(targets, encoders)?;
         let tokens = match self.variant {
-            TargetDescriptionVariant::Augmented => {
+            TargetEmbeddingVariant::Augmented => {
                 let parts = padded
                     .iter()
                     .enumerate()
@@ -123,8 +128,8 @@ impl TargetDescriptionEncoder {
                     .collect::<Result<Vec<_>>>()?;
                 Tensor::cat(&parts, 1)?
             }
-            TargetDescriptionVariant::EpisodicTarget => sum(&padded)?,
-            TargetDescriptionVariant::EpisodicTargetWithTaskEmbedding => {
+            TargetEmbeddingVariant::EpisodicTarget => sum(&padded)?,
+            TargetEmbeddingVariant::EpisodicTargetWithTaskEmbedding => {
                 let task_ids: Vec<u32> = targets
                     .tasks
                     .iter()
@@ -139,7 +144,7 @@ impl TargetDescriptionEncoder {
             }
         };
         let mean = tokens.mean(1)?;
-        Ok(TargetDescription { tokens, mean })
+        Ok(TargetEmbedding { tokens, mean })
     }
 
     /// `g'_k` `[n, N_G, d]` of the `n` rows of `task`.

@@ -1,6 +1,7 @@
 use serde::{Deserialize, Serialize};
-use vxn_components::{ObjectCategory, SUB_VIEW_COUNT, Task};
+use vxn_components::{SUB_VIEW_COUNT, Task};
 
+use crate::architecture::Preset;
 use crate::inputs::{ImageSize, ObservationLayout, SpectrogramSize};
 use crate::nn::{CompactCnn, ConvLayerConfig, ResNet50};
 use crate::{AgentError, AgentResult};
@@ -31,10 +32,11 @@ impl Modalities {
     }
 }
 
-/// How the target description `G` is built (the paper's Table 4b ablation).
+/// How the target embedding `G` (the paper's "target description") is built (the paper's
+/// Table 4b ablation).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-pub enum TargetDescriptionVariant {
+pub enum TargetEmbeddingVariant {
     /// `G = g'_k`: the episode's own target only (`N_G` tokens).
     EpisodicTarget,
     /// `G = g'_k + τ_k`: the episode's target plus its task embedding (`N_G` tokens).
@@ -118,13 +120,22 @@ pub struct PerceptionConfig {
     /// makes a single-task (ST) model, all four the multitask (MT) model.
     pub tasks: Vec<Task>,
     pub modalities: Modalities,
-    pub target_description: TargetDescriptionVariant,
+    /// How `G` is built; named after the paper's "target description".
+    pub target_description: TargetEmbeddingVariant,
     pub encoders: EncoderConfig,
     pub language: LanguageConfig,
     pub observations: ObservationLayout,
 }
 
 impl PerceptionConfig {
+    /// The perception of `preset`.
+    pub fn preset(preset: Preset) -> Self {
+        match preset {
+            Preset::CpuSmall => Self::cpu_small(),
+            Preset::Paper => Self::paper(),
+        }
+    }
+
     /// The paper's: d = 512, ImageNet-layout ResNet50 for RGB 224², a one-channel ResNet50
     /// (DD-PPO's half-width depth network) for depth 256², SoundSpaces' audio CNN for 41×44×2
     /// spectrograms, N_I = 16, N_L = 120, all four tasks.
@@ -133,7 +144,7 @@ impl PerceptionConfig {
             hidden_size: 512,
             tasks: Task::ALL.to_vec(),
             modalities: Modalities::ALL,
-            target_description: TargetDescriptionVariant::Augmented,
+            target_description: TargetEmbeddingVariant::Augmented,
             encoders: EncoderConfig {
                 visual: ImageBackboneConfig::ResNet50 { base_width: 64 },
                 depth: ImageBackboneConfig::ResNet50 { base_width: 32 },
@@ -207,7 +218,7 @@ impl PerceptionConfig {
     /// Tokens of `G`: `4 N_G` for the augmented description, `N_G` otherwise.
     pub fn description_tokens(&self) -> usize {
         match self.target_description {
-            TargetDescriptionVariant::Augmented => Task::ALL.len() * self.target_tokens(),
+            TargetEmbeddingVariant::Augmented => Task::ALL.len() * self.target_tokens(),
             _ => self.target_tokens(),
         }
     }
@@ -308,111 +319,13 @@ impl PerceptionConfig {
     }
 }
 
-/// VIENNA's hyper-parameters (§4.4 of the paper), everything the ablations vary.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ViennaConfig {
-    pub perception: PerceptionConfig,
-    /// Heads of the Transformer blocks (self-attention, planner).
-    pub attention_heads: usize,
-    /// Hidden units of each Transformer MLP.
-    pub mlp_hidden_size: usize,
-    /// Blocks of the multisensory integration `f_Msi` (2).
-    pub integration_blocks: usize,
-    /// Blocks of the episodic history encoder `f_Ehe` (4).
-    pub history_blocks: usize,
-    /// Decoder layers of the multitask planner `f_Mtp` (4).
-    pub planner_layers: usize,
-    /// The first this many planner layers are shared by all tasks, the rest private to each
-    /// task (2 in the paper; 0 = separate policies, `planner_layers` = one universal policy).
-    pub shared_planner_layers: usize,
-    /// `N`, target queries per step (5).
-    pub target_queries: usize,
-}
-
-impl ViennaConfig {
-    /// The preset names [`Self::preset`] knows.
-    pub const PRESETS: [&'static str; 2] = ["cpu-small", "paper"];
-
-    /// A preset by name.
-    pub fn preset(name: &str) -> AgentResult<Self> {
-        match name {
-            "cpu-small" => Ok(Self::cpu_small()),
-            "paper" => Ok(Self::paper()),
-            other => Err(AgentError::Config(format!(
-                "unknown preset {other:?}; known: {}",
-                Self::PRESETS.join(", ")
-            ))),
-        }
-    }
-
-    /// The paper's model ([`PerceptionConfig::paper`]): 8 heads, 2 integration blocks, 4
-    /// history blocks, 4 planner layers of which 2 shared, N = 5.
-    pub fn paper() -> Self {
-        Self {
-            perception: PerceptionConfig::paper(),
-            attention_heads: 8,
-            mlp_hidden_size: 1024,
-            integration_blocks: 2,
-            history_blocks: 4,
-            planner_layers: 4,
-            shared_planner_layers: 2,
-            target_queries: 5,
-        }
-    }
-
-    /// The paper's architecture at CPU size ([`PerceptionConfig::cpu_small`]), 4 heads.
-    pub fn cpu_small() -> Self {
-        Self {
-            perception: PerceptionConfig::cpu_small(),
-            attention_heads: 4,
-            mlp_hidden_size: 256,
-            ..Self::paper()
-        }
-    }
-
-    /// The same model serving `task` only (a single-task, ST, model).
-    pub fn single_task(mut self, task: Task) -> Self {
-        self.perception.tasks = vec![task];
-        self
-    }
-
-    /// Layers private to each task.
-    pub fn private_planner_layers(&self) -> usize {
-        self.planner_layers - self.shared_planner_layers
-    }
-
-    /// Checks that the numbers fit together and the encoders fit the inputs.
-    pub fn validate(&self) -> AgentResult<()> {
-        self.perception.validate()?;
-        let fail = |message: String| Err(AgentError::Config(message));
-        let d = self.perception.hidden_size;
-        if self.attention_heads == 0 || !d.is_multiple_of(self.attention_heads) {
-            return fail(format!(
-                "hidden_size {d} does not split into {} heads",
-                self.attention_heads
-            ));
-        }
-        if self.mlp_hidden_size == 0 || self.target_queries == 0 {
-            return fail("mlp_hidden_size and target_queries must be positive".into());
-        }
-        if self.integration_blocks == 0 || self.history_blocks == 0 || self.planner_layers == 0 {
-            return fail("integration, history and planner depths must be positive".into());
-        }
-        if self.shared_planner_layers > self.planner_layers {
-            return fail(format!(
-                "{} shared planner layers of {}",
-                self.shared_planner_layers, self.planner_layers
-            ));
-        }
-        Ok(())
-    }
-}
-
-/// The number of object categories `g_T` can name.
-pub(crate) const CATEGORY_COUNT: usize = ObjectCategory::ALL.len();
-
-const fn conv(channels: usize, kernel: usize, stride: usize, padding: usize) -> ConvLayerConfig {
+/// One convolution of a compact CNN.
+pub(crate) const fn conv(
+    channels: usize,
+    kernel: usize,
+    stride: usize,
+    padding: usize,
+) -> ConvLayerConfig {
     ConvLayerConfig {
         channels,
         kernel,

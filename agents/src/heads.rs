@@ -1,7 +1,19 @@
+//! The heads VIENNA and the Seq2Seq baseline both end in: action logits over the sub-views
+//! and a state value, returned together as a [`PolicyOutput`].
+
 use candle_core::{DType, Result, Tensor};
 use candle_nn::{Linear, Module, VarBuilder, linear, linear_no_bias};
 
-use super::intra_modal_encoders::SensorFeatures;
+use crate::perception::SensorFeatures;
+
+/// A policy's outputs: action logits (STOP last) and state values.
+#[derive(Clone, Debug)]
+pub struct PolicyOutput {
+    /// `[rows, 13]` for a step, `[episodes, steps, 13]` for episodes.
+    pub logits: Tensor,
+    /// `[rows]` or `[episodes, steps]`.
+    pub values: Tensor,
+}
 
 /// The action head (Eq. 10): `p_i = softmax_i(avg(C_t) W^p b_i)` over the 12 sub-view
 /// embeddings `b_i = [v_i, d_i, h_i]` and the STOP embedding `b_13 = 0`. Returns logits; the

@@ -2,7 +2,7 @@ use candle_core::{D, DType, Device, Result, Tensor};
 use candle_nn::{Embedding, Linear, Module, VarBuilder, embedding, linear};
 use vxn_components::SUB_VIEW_COUNT;
 
-use super::config::{ImageBackboneConfig, Modalities, PerceptionConfig};
+use super::perception_config::{ImageBackboneConfig, Modalities, PerceptionConfig};
 use crate::inputs::{ImageSize, ObservationLayout, Observations, check_image_dtype, expect_dims};
 use crate::nn::{CompactCnn, ResNet50};
 use crate::{AgentError, AgentResult};
