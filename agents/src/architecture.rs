@@ -29,6 +29,14 @@ impl Architecture {
             Architecture::Seq2Seq => "seq2seq",
         }
     }
+
+    /// The name as the paper writes it, for reports.
+    pub fn paper_name(self) -> &'static str {
+        match self {
+            Architecture::Vienna => "VIENNA",
+            Architecture::Seq2Seq => "Seq2Seq",
+        }
+    }
 }
 
 /// The sizes a network can be built at without writing out its configuration.

@@ -12,6 +12,13 @@ pub enum AgentError {
     /// Inputs do not match the model's layout.
     #[error("invalid model input: {0}")]
     Input(String),
+    /// A policy could not choose its actions for a step.
+    #[error("the {policy} policy cannot act: {source}")]
+    Act {
+        policy: &'static str,
+        #[source]
+        source: Box<AgentError>,
+    },
     /// A checkpoint or weight file cannot be read, written or used.
     #[error("{}: {message}", path.display())]
     File { path: PathBuf, message: String },

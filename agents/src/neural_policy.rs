@@ -62,6 +62,14 @@ impl NeuralPolicy {
         Ok(Self::from_members(name, models, slots))
     }
 
+    /// `error` as this policy's failure to act.
+    fn cannot_act(&self, error: AgentError) -> AgentError {
+        AgentError::Act {
+            policy: self.name,
+            source: Box::new(error),
+        }
+    }
+
     fn from_members(name: &'static str, models: Vec<NavigationModel>, slots: usize) -> Self {
         let members = models
             .into_iter()
@@ -108,7 +116,7 @@ impl NeuralPolicy {
     }
 
     /// Greedy actions for the active slots of `batch`.
-    pub fn try_act(
+    fn act_greedily(
         &mut self,
         batch: &PolicyBatch,
         observations: &SlotObservations,
@@ -263,11 +271,10 @@ impl Policy for NeuralPolicy {
         Some(self.timings())
     }
 
-    fn act(&mut self, _batch: &PolicyBatch, _actions: &mut [Action]) {
-        panic!(
-            "the {} policy reads observations: call act_observing",
-            self.name
-        );
+    fn act(&mut self, _batch: &PolicyBatch, _actions: &mut [Action]) -> AgentResult<()> {
+        Err(self.cannot_act(AgentError::Input(
+            "it reads observations: call act_observing".into(),
+        )))
     }
 
     fn act_observing(
@@ -275,10 +282,9 @@ impl Policy for NeuralPolicy {
         batch: &PolicyBatch,
         observations: &SlotObservations,
         actions: &mut [Action],
-    ) {
-        if let Err(error) = self.try_act(batch, observations, actions) {
-            panic!("the {} policy cannot act: {error}", self.name);
-        }
+    ) -> AgentResult<()> {
+        self.act_greedily(batch, observations, actions)
+            .map_err(|error| self.cannot_act(error))
     }
 }
 
@@ -352,7 +358,9 @@ mod tests {
                 targets: &targets,
             };
             let mut actions = vec![Action::STOP; TASKS.len()];
-            policy.act_observing(&batch, &observations, &mut actions);
+            policy
+                .act_observing(&batch, &observations, &mut actions)
+                .unwrap();
             all.push(actions);
         }
         all
@@ -371,6 +379,38 @@ mod tests {
         assert_eq!(run(&mut again, &reference), first);
         // An idle slot keeps the action it had.
         assert_eq!(first[1][2], Action::STOP);
+    }
+
+    #[test]
+    fn a_failing_step_is_an_error_naming_the_policy() {
+        let model = NavigationModel::new(ModelConfig::Vienna(tiny_vienna()), 75, &Device::Cpu);
+        let mut policy = NeuralPolicy::multitask(model.unwrap(), 1);
+        let tasks = [Task::ObjectGoal];
+        let flags = [true];
+        let batch = PolicyBatch {
+            tasks: &tasks,
+            episode_starts: &flags,
+            active: &flags,
+            oracle_hints: None,
+        };
+        let targets = [Target::Object(vxn_components::ObjectCategory::ALL[0])];
+        let no_sensors = SlotObservations {
+            rgb: None,
+            depth: None,
+            audio: None,
+            targets: &targets,
+        };
+        let mut actions = [Action::STOP];
+        let error = policy
+            .act_observing(&batch, &no_sensors, &mut actions)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            error.contains("vienna_mt policy cannot act") && error.contains("rgb"),
+            "{error}"
+        );
+        let error = policy.act(&batch, &mut actions).unwrap_err().to_string();
+        assert!(error.contains("act_observing"), "{error}");
     }
 
     #[test]

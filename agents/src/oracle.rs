@@ -1,6 +1,6 @@
 use vxn_components::{Action, OracleHint, SUB_VIEW_COUNT};
 
-use crate::{Policy, PolicyBatch};
+use crate::{AgentError, AgentResult, Policy, PolicyBatch};
 
 /// A shortest-path follower: takes the move that lowers the geodesic distance to the goal most and
 /// calls STOP at the goal, i.e. once the goal is within `stop_distance` or no move (nor any two
@@ -30,13 +30,14 @@ impl Policy for OraclePolicy {
         true
     }
 
-    fn act(&mut self, batch: &PolicyBatch, actions: &mut [Action]) {
-        let hints = batch
-            .oracle_hints
-            .expect("the engine computes oracle hints when asked");
+    fn act(&mut self, batch: &PolicyBatch, actions: &mut [Action]) -> AgentResult<()> {
+        let hints = batch.oracle_hints.ok_or_else(|| {
+            AgentError::Input("the oracle policy acts on oracle hints, and none were given".into())
+        })?;
         for (hint, action) in hints.iter().zip(actions) {
             *action = self.choose(hint);
         }
+        Ok(())
     }
 }
 
@@ -86,7 +87,7 @@ mod tests {
             oracle_hints: Some(&hints),
         };
         let mut actions = [Action::STOP];
-        OraclePolicy::default().act(&batch, &mut actions);
+        OraclePolicy::default().act(&batch, &mut actions).unwrap();
         actions[0]
     }
 

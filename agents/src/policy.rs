@@ -1,6 +1,7 @@
 use serde::{Deserialize, Serialize};
 use vxn_components::{Action, OracleHint, Task};
 
+use crate::AgentResult;
 use crate::inputs::Target;
 
 /// Everything a policy may read in one step, one entry per parallel slot, indexed by slot.
@@ -51,8 +52,9 @@ pub trait Policy: Send + Sync {
         None
     }
 
-    /// Writes one action per slot into `actions` (same length as the batch).
-    fn act(&mut self, batch: &PolicyBatch, actions: &mut [Action]);
+    /// Writes one action per slot into `actions` (same length as the batch); fails when the
+    /// batch lacks what the policy reads or its model fails.
+    fn act(&mut self, batch: &PolicyBatch, actions: &mut [Action]) -> AgentResult<()>;
 
     /// [`Policy::act`] with every slot's observations; policies that ignore observations keep
     /// this default.
@@ -61,8 +63,8 @@ pub trait Policy: Send + Sync {
         batch: &PolicyBatch,
         _observations: &SlotObservations,
         actions: &mut [Action],
-    ) {
-        self.act(batch, actions);
+    ) -> AgentResult<()> {
+        self.act(batch, actions)
     }
 }
 
@@ -76,6 +78,10 @@ pub enum PolicyKind {
 }
 
 impl PolicyKind {
+    /// Every built-in policy, in the order error messages list them.
+    pub const ALL: [PolicyKind; 2] = [PolicyKind::Random, PolicyKind::Oracle];
+
+    /// The name scenarios and the command line use.
     pub fn name(self) -> &'static str {
         match self {
             PolicyKind::Random => "random",

@@ -2,7 +2,7 @@ use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use vxn_components::{ACTION_COUNT, Action};
 
-use crate::{Policy, PolicyBatch};
+use crate::{AgentResult, Policy, PolicyBatch};
 
 /// Uniform over the 13 actions, with one random stream per slot so that a slot's actions do not
 /// depend on how many slots there are or how they are scheduled.
@@ -25,12 +25,13 @@ impl Policy for RandomPolicy {
         "random"
     }
 
-    fn act(&mut self, batch: &PolicyBatch, actions: &mut [Action]) {
+    fn act(&mut self, batch: &PolicyBatch, actions: &mut [Action]) -> AgentResult<()> {
         for ((stream, action), &active) in self.streams.iter_mut().zip(actions).zip(batch.active) {
             if active {
                 *action = Action(stream.random_range(0..ACTION_COUNT as u8));
             }
         }
+        Ok(())
     }
 }
 
@@ -56,7 +57,7 @@ mod tests {
         let mut actions = vec![Action::STOP; 64];
         let mut counts = [0usize; ACTION_COUNT];
         for _ in 0..1000 {
-            policy.act(&batch, &mut actions);
+            policy.act(&batch, &mut actions).unwrap();
             for action in &actions {
                 counts[action.0 as usize] += 1;
             }
@@ -89,8 +90,8 @@ mod tests {
         let mut eight = RandomPolicy::new(8, 3);
         let (mut few, mut many) = (vec![Action::STOP; 2], vec![Action::STOP; 8]);
         for _ in 0..50 {
-            two.act(&small, &mut few);
-            eight.act(&large, &mut many);
+            two.act(&small, &mut few).unwrap();
+            eight.act(&large, &mut many).unwrap();
             assert_eq!(few[..], many[..2]);
         }
     }

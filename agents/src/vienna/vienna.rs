@@ -392,6 +392,8 @@ impl ViennaState {
     /// The memories of `slots` (distinct, checked by the caller), in that order.
     fn rows_mut(&mut self, slots: &[usize]) -> Vec<&mut SlotMemory> {
         let mut by_slot: Vec<Option<&mut SlotMemory>> = self.slots.iter_mut().map(Some).collect();
+        // `check_step_inputs` has refused repeated and out-of-range slots, so every slot's
+        // memory is still there to take.
         slots
             .iter()
             .map(|&slot| by_slot[slot].take().expect("slots are distinct"))
