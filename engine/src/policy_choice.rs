@@ -6,17 +6,16 @@ use std::fmt;
 use std::path::PathBuf;
 use std::str::FromStr;
 
-use anyhow::{Context, bail};
 use candle_core::Device;
 use serde::{Deserialize, Serialize};
-use vxn_agents::seq2seq::Seq2SeqConfig;
-use vxn_agents::vienna::ViennaConfig;
-use vxn_agents::{ModelConfig, NavigationModel, NeuralPolicy, Policy, PolicyKind};
+use vxn_agents::{
+    AgentError, Architecture, ModelConfig, NavigationModel, NeuralPolicy, OraclePolicy, Policy,
+    PolicyKind, Preset, RandomPolicy,
+};
 use vxn_components::Task;
+use vxn_systems::acoustics::AudioConfig;
+use vxn_systems::render::RenderConfig;
 use vxn_systems::tasks::Vocabulary;
-
-use crate::scenario::Scenario;
-use crate::simulation::builtin_policy;
 
 /// The policy a run or bench uses: `random`, `oracle`, `checkpoint:PATH` (several paths,
 /// comma-separated, are single-task models, one per task), or `vienna:PRESET` /
@@ -29,40 +28,75 @@ pub enum PolicyChoice {
     Checkpoint(Vec<PathBuf>),
     Untrained {
         architecture: Architecture,
-        preset: String,
+        preset: Preset,
     },
 }
 
-/// The learned networks.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Architecture {
-    Vienna,
-    Seq2Seq,
+/// The sensors a scenario turns on, which a learned policy's model must match.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Sensors<'a> {
+    /// The scenario's `[render]` table, if any.
+    pub render: Option<&'a RenderConfig>,
+    /// The scenario's `[audio]` table, if any.
+    pub audio: Option<&'a AudioConfig>,
 }
 
-impl Architecture {
-    fn name(self) -> &'static str {
-        match self {
-            Architecture::Vienna => "vienna",
-            Architecture::Seq2Seq => "seq2seq",
-        }
+/// Why a policy cannot be built for a scenario.
+#[derive(Debug, thiserror::Error)]
+pub enum PolicyError {
+    /// A checkpoint cannot be loaded.
+    #[error("loading the checkpoint {}", path.display())]
+    Checkpoint {
+        path: PathBuf,
+        #[source]
+        source: AgentError,
+    },
+    /// The scenario's sensors do not make what the policy's model reads; `message` says what to
+    /// set.
+    #[error("the policy {policy}: {message}")]
+    Sensors {
+        policy: PolicyChoice,
+        message: String,
+    },
+    /// The run has episodes of a task no model of the policy serves.
+    #[error("the policy {policy} serves no {} episodes", task.name())]
+    Tasks { policy: PolicyChoice, task: Task },
+    /// The network cannot be built or the models do not make one policy.
+    #[error(transparent)]
+    Model(#[from] AgentError),
+}
+
+/// The built-in policy of a kind, for `slots` slots.
+pub fn builtin_policy(kind: PolicyKind, slots: usize, seed: u64) -> Box<dyn Policy> {
+    match kind {
+        PolicyKind::Random => Box::new(RandomPolicy::new(slots, seed)),
+        PolicyKind::Oracle => Box::new(OraclePolicy::default()),
     }
 }
 
-/// What a policy string may be, for error messages.
-const EXPECTED: &str = "\"random\", \"oracle\", \"checkpoint:PATH[,PATH...]\", \
-                        \"vienna:PRESET\" or \"seq2seq:PRESET\"";
+/// What a policy string may be, for error messages: every built-in policy, checkpoints, and
+/// every architecture at a preset.
+fn expected() -> String {
+    let builtins = PolicyKind::ALL.map(|kind| format!("{:?}", kind.name()));
+    let untrained = Architecture::ALL.map(|architecture| format!("\"{architecture}:PRESET\""));
+    format!(
+        "{}, \"checkpoint:PATH[,PATH...]\", {}",
+        builtins.join(", "),
+        untrained.join(" or ")
+    )
+}
 
 impl FromStr for PolicyChoice {
     type Err = String;
 
     fn from_str(text: &str) -> Result<Self, String> {
+        let unexpected = || format!("expected {}, found {text:?}", expected());
         match text.split_once(':') {
-            None => match text {
-                "random" => Ok(PolicyChoice::Builtin(PolicyKind::Random)),
-                "oracle" => Ok(PolicyChoice::Builtin(PolicyKind::Oracle)),
-                _ => Err(format!("expected {EXPECTED}, found {text:?}")),
-            },
+            None => PolicyKind::ALL
+                .into_iter()
+                .find(|kind| kind.name() == text)
+                .map(PolicyChoice::Builtin)
+                .ok_or_else(unexpected),
             Some(("checkpoint", paths)) => {
                 let paths: Vec<PathBuf> = paths
                     .split(',')
@@ -77,17 +111,14 @@ impl FromStr for PolicyChoice {
                 Ok(PolicyChoice::Checkpoint(paths))
             }
             Some((architecture, preset)) => {
-                let architecture = match architecture {
-                    "vienna" => Architecture::Vienna,
-                    "seq2seq" => Architecture::Seq2Seq,
-                    _ => return Err(format!("expected {EXPECTED}, found {text:?}")),
-                };
-                let choice = PolicyChoice::Untrained {
+                let architecture: Architecture = architecture.parse().map_err(|_| unexpected())?;
+                let preset: Preset = preset
+                    .parse()
+                    .map_err(|error: AgentError| error.to_string())?;
+                Ok(PolicyChoice::Untrained {
                     architecture,
-                    preset: preset.to_owned(),
-                };
-                choice.model_config().map_err(|error| error.to_string())?;
-                Ok(choice)
+                    preset,
+                })
             }
         }
     }
@@ -118,62 +149,57 @@ impl fmt::Display for PolicyChoice {
             PolicyChoice::Untrained {
                 architecture,
                 preset,
-            } => write!(formatter, "{}:{preset}", architecture.name()),
+            } => write!(formatter, "{architecture}:{preset}"),
         }
     }
 }
 
 impl PolicyChoice {
-    /// The network of an untrained choice's preset.
-    fn model_config(&self) -> vxn_agents::AgentResult<ModelConfig> {
-        match self {
-            PolicyChoice::Untrained {
-                architecture: Architecture::Vienna,
-                preset,
-            } => Ok(ModelConfig::Vienna(ViennaConfig::preset(preset)?)),
-            PolicyChoice::Untrained {
-                architecture: Architecture::Seq2Seq,
-                preset,
-            } => Ok(ModelConfig::Seq2Seq(Seq2SeqConfig::preset(preset)?)),
-            _ => Err(vxn_agents::AgentError::Config(format!(
-                "the policy {self} is not an untrained network"
-            ))),
-        }
-    }
-
-    /// The policy for `slots` slots of `scenario`: learned ones are checked to read what the
-    /// scenario's sensors make (sizes, modalities) and to serve `tasks`.
+    /// The policy for `slots` slots of a scenario seeded with `seed`: learned ones are checked
+    /// to read what the scenario's `sensors` make (sizes, modalities) and to serve `tasks`.
     pub fn build(
         &self,
-        scenario: &Scenario,
+        sensors: Sensors,
+        seed: u64,
         slots: usize,
         tasks: &[Task],
-    ) -> anyhow::Result<Box<dyn Policy>> {
+    ) -> Result<Box<dyn Policy>, PolicyError> {
         let models = match self {
-            PolicyChoice::Builtin(kind) => return Ok(builtin_policy(*kind, slots, scenario.seed)),
+            PolicyChoice::Builtin(kind) => return Ok(builtin_policy(*kind, slots, seed)),
             PolicyChoice::Checkpoint(paths) => paths
                 .iter()
                 .map(|path| {
-                    NavigationModel::load(path, &Device::Cpu)
-                        .with_context(|| format!("loading the checkpoint {}", path.display()))
+                    NavigationModel::load(path, &Device::Cpu).map_err(|source| {
+                        PolicyError::Checkpoint {
+                            path: path.clone(),
+                            source,
+                        }
+                    })
                 })
-                .collect::<anyhow::Result<Vec<_>>>()?,
-            PolicyChoice::Untrained { .. } => {
-                vec![NavigationModel::new(
-                    self.model_config()?,
-                    scenario.seed,
-                    &Device::Cpu,
-                )?]
-            }
+                .collect::<Result<Vec<_>, _>>()?,
+            PolicyChoice::Untrained {
+                architecture,
+                preset,
+            } => vec![NavigationModel::new(
+                ModelConfig::preset(*architecture, *preset),
+                seed,
+                &Device::Cpu,
+            )?],
         };
         for model in &models {
-            check_sensors(model, scenario).with_context(|| format!("the policy {self}"))?;
+            check_sensors(model, sensors).map_err(|message| PolicyError::Sensors {
+                policy: self.clone(),
+                message,
+            })?;
         }
-        if let Some(task) = tasks
+        if let Some(&task) = tasks
             .iter()
             .find(|task| !models.iter().any(|model| model.tasks().contains(task)))
         {
-            bail!("the policy {self} serves no {} episodes", task.name());
+            return Err(PolicyError::Tasks {
+                policy: self.clone(),
+                task,
+            });
         }
         let policy = match <[NavigationModel; 1]>::try_from(models) {
             Ok([model]) => NeuralPolicy::multitask(model, slots),
@@ -183,16 +209,18 @@ impl PolicyChoice {
     }
 }
 
-/// Fails, saying what to set, unless the scenario's sensors make what `model` reads.
-fn check_sensors(model: &NavigationModel, scenario: &Scenario) -> anyhow::Result<()> {
+/// Fails, saying what to set, unless the scenario's `sensors` make what `model` reads.
+fn check_sensors(model: &NavigationModel, sensors: Sensors) -> Result<(), String> {
     let perception = model.config().perception();
     let layout = model.observation_layout();
     let modalities = perception.modalities;
     let needs_goal_images = model.tasks().contains(&Task::ImageGoal);
     if modalities.rgb || modalities.depth || needs_goal_images {
-        let Some(render) = &scenario.render else {
-            bail!(
-                "its model reads panoramas (or goal images), but the scenario has no [render] table"
+        let Some(render) = sensors.render else {
+            return Err(
+                "its model reads panoramas (or goal images), but the scenario has no [render] \
+                 table"
+                    .into(),
             );
         };
         check_view(
@@ -208,18 +236,19 @@ fn check_sensors(model: &NavigationModel, scenario: &Scenario) -> anyhow::Result
             layout.depth.height,
         )?;
         if modalities.depth && render.depth_max != layout.max_depth {
-            bail!(
+            return Err(format!(
                 "its model reads depth clamped at {} m: set render.depth_max = {} (the scenario \
                  has {})",
-                layout.max_depth,
-                layout.max_depth,
-                render.depth_max
-            );
+                layout.max_depth, layout.max_depth, render.depth_max
+            ));
         }
     }
     if modalities.audio || model.tasks().contains(&Task::AudioGoal) {
-        let Some(audio) = &scenario.audio else {
-            bail!("its model reads binaural spectrograms, but the scenario has no [audio] table");
+        let Some(audio) = sensors.audio else {
+            return Err(
+                "its model reads binaural spectrograms, but the scenario has no [audio] table"
+                    .into(),
+            );
         };
         let shape = audio
             .listening
@@ -227,21 +256,20 @@ fn check_sensors(model: &NavigationModel, scenario: &Scenario) -> anyhow::Result
             .shape(audio.acoustics.sample_rate);
         let wanted = (layout.audio.frequency_bins, layout.audio.time_frames);
         if shape != wanted {
-            bail!(
+            return Err(format!(
                 "its model reads {}×{} spectrograms per direction and ear, the scenario's \
                  [audio.listening.spectrogram] makes {}×{}",
-                wanted.0,
-                wanted.1,
-                shape.0,
-                shape.1
-            );
+                wanted.0, wanted.1, shape.0, shape.1
+            ));
         }
     }
     if model.tasks().contains(&Task::Vln) {
         let words = Vocabulary::route_instructions().len();
         let known = perception.language.vocabulary_size;
         if words > known {
-            bail!("its model knows {known} words, the instructions use {words}");
+            return Err(format!(
+                "its model knows {known} words, the instructions use {words}"
+            ));
         }
     }
     Ok(())
@@ -254,13 +282,13 @@ fn check_view(
     reads: bool,
     (on, resolution): (bool, u32),
     side: usize,
-) -> anyhow::Result<()> {
+) -> Result<(), String> {
     if reads && !(on && resolution as usize == side) {
-        bail!(
+        return Err(format!(
             "its model reads {side}² {modality} sub-views: set render.{modality} = true and \
              render.{modality}_resolution = {side} (the scenario has {modality} {} at {resolution}²)",
             if on { "on" } else { "off" },
-        );
+        ));
     }
     Ok(())
 }

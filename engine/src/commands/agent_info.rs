@@ -1,6 +1,4 @@
-use vxn_agents::seq2seq::Seq2SeqConfig;
-use vxn_agents::vienna::ViennaConfig;
-use vxn_agents::{ModelConfig, ParameterCounts};
+use vxn_agents::{Architecture, ModelConfig, ParameterCounts, Preset};
 use vxn_components::Task;
 
 /// The paper's reported sizes (§5): VIENNA-MT and four single-task models.
@@ -9,10 +7,9 @@ const PAPER_FOUR_SINGLE_TASK_PARAMETERS: &str = "101 M";
 
 /// Prints the parameter counts of VIENNA and Seq2Seq under a preset: per module of the multitask
 /// model, and the multitask model against four single-task models, beside the paper's figures.
-pub fn agent_info(preset: &str) -> anyhow::Result<()> {
-    let vienna = ModelConfig::Vienna(ViennaConfig::preset(preset)?);
-    let seq2seq = ModelConfig::Seq2Seq(Seq2SeqConfig::preset(preset)?);
-    for (name, config) in [("VIENNA", &vienna), ("Seq2Seq", &seq2seq)] {
+pub fn agent_info(preset: Preset) -> anyhow::Result<()> {
+    for architecture in Architecture::ALL {
+        let config = ModelConfig::preset(architecture, preset);
         let multitask = config.parameter_counts()?;
         let single_task_total = Task::ALL
             .into_iter()
@@ -23,7 +20,7 @@ pub fn agent_info(preset: &str) -> anyhow::Result<()> {
                     .map(|counts| counts.total())
             })
             .sum::<Result<usize, _>>()?;
-        println!("{name} ({preset})");
+        println!("{} ({preset})", architecture.paper_name());
         print_modules(&multitask);
         println!(
             "  {:<44} {:>14}",
@@ -35,7 +32,7 @@ pub fn agent_info(preset: &str) -> anyhow::Result<()> {
             "4 single-task models (4 × ST), total",
             thousands(single_task_total)
         );
-        if name == "VIENNA" && preset == "paper" {
+        if (architecture, preset) == (Architecture::Vienna, Preset::Paper) {
             println!(
                 "  paper: MT {PAPER_MULTITASK_PARAMETERS}, 4 × ST {PAPER_FOUR_SINGLE_TASK_PARAMETERS}"
             );
