@@ -1,8 +1,9 @@
 use candle_core::Tensor;
 use vxn_components::{Action, Task};
 
-use crate::inputs::{NO_PREVIOUS_ACTION, Observations, Target, Targets};
-use crate::model::{ModelState, NavigationModel, StepInputs};
+use crate::architecture::Architecture;
+use crate::inputs::{NO_PREVIOUS_ACTION, Observations, StepInputs, Target, Targets};
+use crate::model::{ModelState, NavigationModel};
 use crate::policy::SlotObservations;
 use crate::vienna::ModuleTimings;
 use crate::{AgentError, AgentResult, Policy, PolicyBatch};
@@ -26,8 +27,8 @@ impl NeuralPolicy {
     /// One model for every task it serves (MT), over `slots` slots.
     pub fn multitask(model: NavigationModel, slots: usize) -> Self {
         let name = match model.config().architecture() {
-            "vienna" => "vienna_mt",
-            _ => "seq2seq_mt",
+            Architecture::Vienna => "vienna_mt",
+            Architecture::Seq2Seq => "seq2seq_mt",
         };
         Self::from_members(name, vec![model], slots)
     }
@@ -45,12 +46,13 @@ impl NeuralPolicy {
                 }
             }
         }
-        let architectures: Vec<&str> = models.iter().map(|m| m.config().architecture()).collect();
+        let architectures: Vec<Architecture> =
+            models.iter().map(|m| m.config().architecture()).collect();
         let name = match architectures.first() {
-            Some(first) if architectures.iter().all(|a| a == first) && *first == "vienna" => {
-                "vienna_st"
-            }
-            Some(first) if architectures.iter().all(|a| a == first) => "seq2seq_st",
+            Some(&first) if architectures.iter().all(|&other| other == first) => match first {
+                Architecture::Vienna => "vienna_st",
+                Architecture::Seq2Seq => "seq2seq_st",
+            },
             _ => {
                 return Err(AgentError::Config(
                     "single-task policies need models of one architecture".into(),
@@ -58,6 +60,14 @@ impl NeuralPolicy {
             }
         };
         Ok(Self::from_members(name, models, slots))
+    }
+
+    /// `error` as this policy's failure to act.
+    fn cannot_act(&self, error: AgentError) -> AgentError {
+        AgentError::Act {
+            policy: self.name,
+            source: Box::new(error),
+        }
     }
 
     fn from_members(name: &'static str, models: Vec<NavigationModel>, slots: usize) -> Self {
@@ -106,7 +116,7 @@ impl NeuralPolicy {
     }
 
     /// Greedy actions for the active slots of `batch`.
-    pub fn try_act(
+    fn act_greedily(
         &mut self,
         batch: &PolicyBatch,
         observations: &SlotObservations,
@@ -261,11 +271,10 @@ impl Policy for NeuralPolicy {
         Some(self.timings())
     }
 
-    fn act(&mut self, _batch: &PolicyBatch, _actions: &mut [Action]) {
-        panic!(
-            "the {} policy reads observations: call act_observing",
-            self.name
-        );
+    fn act(&mut self, _batch: &PolicyBatch, _actions: &mut [Action]) -> AgentResult<()> {
+        Err(self.cannot_act(AgentError::Input(
+            "it reads observations: call act_observing".into(),
+        )))
     }
 
     fn act_observing(
@@ -273,10 +282,9 @@ impl Policy for NeuralPolicy {
         batch: &PolicyBatch,
         observations: &SlotObservations,
         actions: &mut [Action],
-    ) {
-        if let Err(error) = self.try_act(batch, observations, actions) {
-            panic!("the {} policy cannot act: {error}", self.name);
-        }
+    ) -> AgentResult<()> {
+        self.act_greedily(batch, observations, actions)
+            .map_err(|error| self.cannot_act(error))
     }
 }
 
@@ -350,7 +358,9 @@ mod tests {
                 targets: &targets,
             };
             let mut actions = vec![Action::STOP; TASKS.len()];
-            policy.act_observing(&batch, &observations, &mut actions);
+            policy
+                .act_observing(&batch, &observations, &mut actions)
+                .unwrap();
             all.push(actions);
         }
         all
@@ -369,6 +379,38 @@ mod tests {
         assert_eq!(run(&mut again, &reference), first);
         // An idle slot keeps the action it had.
         assert_eq!(first[1][2], Action::STOP);
+    }
+
+    #[test]
+    fn a_failing_step_is_an_error_naming_the_policy() {
+        let model = NavigationModel::new(ModelConfig::Vienna(tiny_vienna()), 75, &Device::Cpu);
+        let mut policy = NeuralPolicy::multitask(model.unwrap(), 1);
+        let tasks = [Task::ObjectGoal];
+        let flags = [true];
+        let batch = PolicyBatch {
+            tasks: &tasks,
+            episode_starts: &flags,
+            active: &flags,
+            oracle_hints: None,
+        };
+        let targets = [Target::Object(vxn_components::ObjectCategory::ALL[0])];
+        let no_sensors = SlotObservations {
+            rgb: None,
+            depth: None,
+            audio: None,
+            targets: &targets,
+        };
+        let mut actions = [Action::STOP];
+        let error = policy
+            .act_observing(&batch, &no_sensors, &mut actions)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            error.contains("vienna_mt policy cannot act") && error.contains("rgb"),
+            "{error}"
+        );
+        let error = policy.act(&batch, &mut actions).unwrap_err().to_string();
+        assert!(error.contains("act_observing"), "{error}");
     }
 
     #[test]
