@@ -24,7 +24,9 @@ fn core_step(criterion: &mut Criterion) {
     }
     let mut group = criterion.benchmark_group("core");
     group.throughput(Throughput::Elements(u64::from(slots)));
-    group.bench_function("step_4096_agents", |bencher| bencher.iter(|| engine.step().expect("the core step has no fallible system")));
+    group.bench_function("step_4096_agents", |bencher| {
+        bencher.iter(|| engine.step().expect("the core step has no fallible system"))
+    });
     group.finish();
 }
 

@@ -4,8 +4,8 @@
 //! Run it with `cargo run --release --example custom_reward_plugin`.
 
 use bevy_ecs::prelude::*;
-use vxn_components::{Collisions, StepReward};
 use vxn_agents::PolicyKind;
+use vxn_components::{Collisions, StepReward};
 use vxn_engine::policy_choice::PolicyChoice;
 use vxn_engine::scenario::Scenario;
 use vxn_engine::simulation::Engine;

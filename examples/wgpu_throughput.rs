@@ -56,8 +56,8 @@ fn main() -> ExitCode {
         depth_resolution: arguments.resolution,
         ..RenderConfig::default()
     };
-    if let Err((key, problem)) = config.validate() {
-        eprintln!("bad sensor setting {key}: {problem}");
+    if let Err(error) = config.validate() {
+        eprintln!("bad sensor setting: {}", error.within("render"));
         return ExitCode::FAILURE;
     }
     let scene = generate_house(

@@ -90,7 +90,11 @@ fn act_and_observe_agree_on_which_episodes_are_new() {
         engine.step().unwrap();
     }
     let counts = engine.app.world.resource::<NewEpisodeCounts>();
-    assert!(counts.disagreements.is_empty(), "{:#?}", counts.disagreements);
+    assert!(
+        counts.disagreements.is_empty(),
+        "{:#?}",
+        counts.disagreements
+    );
     // Every episode is new once in Observe (the step it starts) and once in Act (its first
     // action); the last step's new episodes have not acted yet.
     assert!(counts.seen_new_in_act > 16, "{}", counts.seen_new_in_act);

@@ -153,7 +153,10 @@ impl ConfigChecks {
         }
         for (index, value) in values.iter().enumerate() {
             if values[..index].contains(value) {
-                self.fail(key, format!("expected each entry once, found {value:?} twice"));
+                self.fail(
+                    key,
+                    format!("expected each entry once, found {value:?} twice"),
+                );
             }
         }
     }
@@ -214,7 +217,13 @@ mod tests {
         assert_eq!(error.message, "expected a number from 0.5 to 1, found 0.3");
         let mut checks = ConfigChecks::default();
         checks.distinct("tasks", &[1, 2, 1]);
-        assert!(checks.finish().unwrap_err().message.contains("found 1 twice"));
+        assert!(
+            checks
+                .finish()
+                .unwrap_err()
+                .message
+                .contains("found 1 twice")
+        );
         let mut checks = ConfigChecks::default();
         checks.nested("episodes", Err(ConfigError::new("min", "expected more")));
         assert_eq!(

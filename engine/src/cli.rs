@@ -2,8 +2,10 @@
 
 use std::path::PathBuf;
 
-use crate::policy_choice::PolicyChoice;
 use clap::{Parser, Subcommand};
+use vxn_agents::Preset;
+
+use crate::policy_choice::PolicyChoice;
 
 use crate::commands;
 
@@ -85,7 +87,7 @@ enum AgentAction {
     Info {
         /// `cpu-small` or `paper`.
         #[arg(long, default_value = "cpu-small")]
-        preset: String,
+        preset: Preset,
     },
 }
 
@@ -124,7 +126,7 @@ impl Command {
             Action::Bench { scenario, json } => commands::bench(&scenario, json),
             Action::Agent {
                 action: AgentAction::Info { preset },
-            } => commands::agent_info(&preset),
+            } => commands::agent_info(preset),
             Action::Render {
                 scenario,
                 output,

@@ -4,9 +4,9 @@ pub mod cli;
 pub mod commands;
 pub mod dataset;
 pub mod episode_sets;
-pub mod maps;
 #[cfg(test)]
 mod manifest_tests;
+pub mod maps;
 pub mod output;
 pub mod policy_choice;
 pub mod policy_inference;

@@ -8,7 +8,9 @@ use std::path::Path;
 
 /// The `.rs` files directly in `folder` of the workspace, as paths relative to `engine/`.
 fn files_in(folder: &str) -> BTreeSet<String> {
-    let directory = Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(folder);
+    let directory = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join(folder);
     std::fs::read_dir(&directory)
         .unwrap_or_else(|error| panic!("{}: {error}", directory.display()))
         .map(|entry| entry.unwrap().file_name().to_string_lossy().into_owned())
@@ -37,7 +39,11 @@ fn every_test_bench_and_example_file_is_a_target_of_the_engine_package() {
         .unwrap();
     // `tests/support.rs` is a module the tests include, not a test of its own.
     let helpers = BTreeSet::from(["../tests/support.rs".to_string()]);
-    for (kind, folder) in [("test", "tests"), ("bench", "benches"), ("example", "examples")] {
+    for (kind, folder) in [
+        ("test", "tests"),
+        ("bench", "benches"),
+        ("example", "examples"),
+    ] {
         let files: BTreeSet<String> = files_in(folder).difference(&helpers).cloned().collect();
         let targets = listed(&manifest, kind);
         let missing: Vec<&String> = files.difference(&targets).collect();

@@ -68,7 +68,9 @@ impl RunRecording {
     /// The writer, which only the recording systems use, one at a time. The lock is never
     /// taken, so it cannot be poisoned.
     fn recorder(&mut self) -> &mut EpisodeRecorder {
-        self.recorder.get_mut().unwrap_or_else(PoisonError::into_inner)
+        self.recorder
+            .get_mut()
+            .unwrap_or_else(PoisonError::into_inner)
     }
 
     /// Closes the recording file; returns the maps' trajectories.

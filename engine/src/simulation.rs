@@ -15,12 +15,10 @@ use vxn_systems::oracle::OraclePlugin;
 use vxn_systems::render::{ObservationRenderer, RenderError, RenderPlugin, RenderWorld};
 use vxn_systems::reward::RewardPlugin;
 use vxn_systems::scene::SceneLibrary;
-use vxn_systems::{
-    Plugin, ScheduleError, SimulationApp, StepFailure, StepSet, StepTimings,
-};
+use vxn_systems::{Plugin, ScheduleError, SimulationApp, StepFailure, StepSet, StepTimings};
 
 use crate::episode_sets::training_source;
-use crate::policy_choice::{PolicyChoice, PolicyError};
+use crate::policy_choice::{PolicyChoice, PolicyError, Sensors};
 use crate::policy_inference::{ActivePolicy, PolicyPlugin};
 use crate::scenario::Scenario;
 
@@ -182,11 +180,17 @@ impl<'a> EngineBuilder<'a> {
         };
         let episodes = match self.episodes {
             Some(source) => source,
-            None => training_source(scenario, &world, &self.tasks).map_err(EngineError::Episodes)?,
+            None => {
+                training_source(scenario, &world, &self.tasks).map_err(EngineError::Episodes)?
+            }
+        };
+        let sensors = Sensors {
+            render: scenario.render.as_ref(),
+            audio: scenario.audio.as_ref(),
         };
         let policy = self
             .policy
-            .build(scenario, self.slots as usize, &self.tasks)?;
+            .build(sensors, scenario.seed, self.slots as usize, &self.tasks)?;
         let locomotion = match self.locomotion {
             LocomotionMode::Grid => Locomotion::Grid,
             LocomotionMode::Rapier => Locomotion::Rapier(

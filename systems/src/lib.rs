@@ -16,6 +16,6 @@ pub mod tasks;
 mod triangle_bvh;
 
 pub use app::{
-    Plugin, ScheduleError, SimulationApp, StepClock, StepFailure, StepFailures, StepSet, StepTimings,
-    report_failure,
+    Plugin, ScheduleError, SimulationApp, StepClock, StepFailure, StepFailures, StepSet,
+    StepTimings, report_failure,
 };

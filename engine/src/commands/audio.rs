@@ -83,7 +83,10 @@ pub fn audio(path: &Path, output: &Path, per_task: u32) -> anyhow::Result<()> {
         let name = format!("{}_{}", episode.task.name(), episode.id);
         let spectrogram = format!("spectrogram_{name}.png");
         let world = &mut engine.app.world;
-        let (rows, columns) = world.resource::<AudioWorld>().observer().spectrogram_shape();
+        let (rows, columns) = world
+            .resource::<AudioWorld>()
+            .observer()
+            .spectrogram_shape();
         let observations = world.resource::<AudioObservations>();
         let picture = spectrogram_picture(observations.observation(*slot), rows, columns);
         save_png_atomically(&picture, &output.join(&spectrogram))
@@ -96,7 +99,13 @@ pub fn audio(path: &Path, output: &Path, per_task: u32) -> anyhow::Result<()> {
             scene: scene_names[listener.scene].clone(),
         };
         let mut audio = world.resource_mut::<AudioWorld>();
-        summaries.push(listen(&mut audio, &config.acoustics, listener, heard, output)?);
+        summaries.push(listen(
+            &mut audio,
+            &config.acoustics,
+            listener,
+            heard,
+            output,
+        )?);
     }
     // The listening check: the first audio-goal target heard from beside it, once on the left
     // and once on the right.
@@ -125,7 +134,13 @@ pub fn audio(path: &Path, output: &Path, per_task: u32) -> anyhow::Result<()> {
                 scene: scene_names[beside.scene].clone(),
             };
             let mut audio = world.resource_mut::<AudioWorld>();
-            summaries.push(listen(&mut audio, &config.acoustics, &beside, heard, output)?);
+            summaries.push(listen(
+                &mut audio,
+                &config.acoustics,
+                &beside,
+                heard,
+                output,
+            )?);
         }
     }
     let Some((_, _, first)) = listeners.first() else {

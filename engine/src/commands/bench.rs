@@ -129,16 +129,13 @@ pub fn measure(scenario: &Scenario) -> anyhow::Result<BenchReport> {
     let after = Counters::read(&engine);
     let agent_steps = after.agent_steps - before.agent_steps;
     let episodes = after.episodes - before.episodes;
-    let rendering = before
-        .render
-        .zip(after.render)
-        .map(|(before, after)| {
-            let seconds = (after.2 - before.2).max(1e-9);
-            (
-                (after.0 - before.0) as f64 / seconds,
-                (after.1 - before.1) as f64 / seconds,
-            )
-        });
+    let rendering = before.render.zip(after.render).map(|(before, after)| {
+        let seconds = (after.2 - before.2).max(1e-9);
+        (
+            (after.0 - before.0) as f64 / seconds,
+            (after.1 - before.1) as f64 / seconds,
+        )
+    });
     let audio = match (audio_cold_start_seconds, before.audio, after.audio) {
         (Some(cold_start), Some(before), Some(after)) => {
             Some(audio_report(&engine, cold_start, before, after))
@@ -233,7 +230,9 @@ fn inference_report(
         .parts()
         .into_iter()
         .zip(timings_before.parts())
-        .map(|((name, after), (_, before))| (name, (after - before).as_secs_f64() / f64::from(steps)))
+        .map(|((name, after), (_, before))| {
+            (name, (after - before).as_secs_f64() / f64::from(steps))
+        })
         .collect();
     InferenceBenchReport {
         policy_agent_steps_per_s: agent_steps as f64

@@ -8,9 +8,7 @@ mod source;
 #[cfg(test)]
 mod tests;
 
-pub use plugin::{
-    EpisodeContext, EpisodeSystems, EpisodesPlugin, reset_ended_episodes,
-};
+pub use plugin::{EpisodeContext, EpisodeSystems, EpisodesPlugin, reset_ended_episodes};
 pub use prepared_episode::PreparedEpisode;
 pub use slot::{ActiveEpisode, SlotOrder, SlotRandom, spawn_slots};
 pub use source::{EpisodeQueue, EpisodeSampler, EpisodeSource};

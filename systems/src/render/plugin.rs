@@ -134,21 +134,20 @@ pub fn render_observations(
         }
     }
     let render = &mut *render;
-    let stats = render
-        .renderer
-        .render_panoramas(
-            &observations.cameras,
-            &render.config,
-            clock.step,
-            &mut observations.panoramas,
-        )?;
+    let stats = render.renderer.render_panoramas(
+        &observations.cameras,
+        &render.config,
+        clock.step,
+        &mut observations.panoramas,
+    )?;
     let view_length = observations.panoramas.rgb_resolution().pow(2) * 3;
     observations
         .goal_images
         .resize(order.len() * view_length, 0);
-    let goal_views = render
-        .renderer
-        .render_views(&new_goal_views, 0, &render.config, clock.step)?;
+    let goal_views =
+        render
+            .renderer
+            .render_views(&new_goal_views, 0, &render.config, clock.step)?;
     for ((slot, _), view) in new_goal_views.iter().zip(&goal_views) {
         let slot = *slot as usize;
         observations.goal_images[slot * view_length..(slot + 1) * view_length]
