@@ -98,7 +98,7 @@ impl StartState {
 fn a_reset_puts_every_domain_at_the_new_episode_start() {
     let room = scene(&walled_room(Vec2::ZERO, Vec2::splat(6.0), 0.2));
     let body = AgentBody::default();
-    let grid = NavigationGrid::from_scene(&room, &body, &NavigationConfig::default());
+    let grid = NavigationGrid::from_scene(&room, &body, &NavigationConfig::default()).unwrap();
     let rules = TaskRules {
         max_steps: 5,
         ..TaskRules::default()
