@@ -9,7 +9,7 @@ use vxn_engine::commands::{RunReport, evaluate};
 use vxn_engine::dataset::{episode_file_path, read_episode_file, write_episode_file};
 use vxn_engine::episode_sets::{episode_file, sample_episode_set, scene_names};
 use vxn_engine::policy_choice::PolicyChoice;
-use vxn_engine::simulation::WorldData;
+use vxn_engine::world_data::WorldData;
 
 fn success_rates(report: &RunReport) -> Vec<(Task, Split, f64)> {
     report

@@ -2,10 +2,9 @@
 //! evaluation sets sampled from the scenario's seed or loaded from Habitat episode files, and their
 //! preparation (goal fields) for stepping.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use anyhow::{Context, bail};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use rayon::prelude::*;
@@ -14,12 +13,45 @@ use vxn_systems::episodes::{EpisodeSampler, EpisodeSource, PreparedEpisode};
 use vxn_systems::navigation::NavigationLibrary;
 use vxn_systems::scene::SceneLibrary;
 use vxn_systems::tasks::{
-    GoalPool, SampledEpisode, SamplingScene, TaskSampler, object_goal_instances, validate_episode,
+    EpisodeError, GoalPool, SampledEpisode, SamplingError, SamplingScene, TaskSampler,
+    object_goal_instances, validate_episode,
 };
 
-use crate::dataset::{EpisodeFile, ObjectGoals, SceneNames, episode_file_path, read_episode_file};
+use crate::dataset::{
+    DatasetError, EpisodeFile, ObjectGoals, SceneNames, episode_file_path, read_episode_file,
+};
 use crate::scenario::Scenario;
-use crate::simulation::WorldData;
+use crate::world_data::WorldData;
+
+/// Why episodes cannot be streamed, sampled or loaded for a scenario.
+#[derive(Debug, thiserror::Error)]
+pub enum EpisodeSetError {
+    #[error("the scenario has no train scenes to stream training episodes from")]
+    NoTrainScenes,
+    #[error("train scene {scene} has no reachable {} goal", task.name())]
+    NoGoals { scene: String, task: Task },
+    #[error("the scenario has no scenes for the {} split", split.name())]
+    NoScenes { split: Split },
+    #[error("sampling {} episodes in {scene}", task.name())]
+    Sampling {
+        task: Task,
+        scene: String,
+        #[source]
+        source: SamplingError,
+    },
+    #[error(transparent)]
+    File(#[from] DatasetError),
+    #[error(
+        "episode file {} holds an episode that cannot be solved in {scene}",
+        path.display()
+    )]
+    Unsolvable {
+        path: PathBuf,
+        scene: String,
+        #[source]
+        source: EpisodeError,
+    },
+}
 
 /// A seed for one named random stream of a run, so that streams never share draws.
 pub fn stream_seed(seed: u64, stream: &str, index: u64) -> u64 {
@@ -97,11 +129,11 @@ pub fn training_source(
     scenario: &Scenario,
     world: &WorldData,
     tasks: &[Task],
-) -> anyhow::Result<EpisodeSource> {
+) -> Result<EpisodeSource, EpisodeSetError> {
     let sampler = TaskSampler::new(scenario.episodes.clone());
     let scenes = split_scenes(world, Split::Train);
     if scenes.is_empty() {
-        bail!("the scenario has no train scenes to stream training episodes from");
+        return Err(EpisodeSetError::NoTrainScenes);
     }
     let pools: Vec<GoalPool> = scenes
         .par_iter()
@@ -117,11 +149,10 @@ pub fn training_source(
     for (pool, &id) in pools.iter().zip(&scenes) {
         for &task in tasks {
             if pool.goal_count(task) == 0 {
-                bail!(
-                    "train scene {} has no reachable {} goal",
-                    world.scenes.scenes[id as usize].name,
-                    task.name()
-                );
+                return Err(EpisodeSetError::NoGoals {
+                    scene: world.scenes.scenes[id as usize].name.clone(),
+                    task,
+                });
             }
         }
     }
@@ -176,11 +207,11 @@ pub fn sample_episode_set(
     task: Task,
     split: Split,
     count: u32,
-) -> anyhow::Result<Vec<SampledEpisode>> {
+) -> Result<Vec<SampledEpisode>, EpisodeSetError> {
     let sampler = TaskSampler::new(scenario.episodes.clone());
     let scenes = split_scenes(world, split);
     if scenes.is_empty() {
-        bail!("the scenario has no scenes for the {} split", split.name());
+        return Err(EpisodeSetError::NoScenes { split });
     }
     let seed = stream_seed(
         scenario.seed,
@@ -188,7 +219,7 @@ pub fn sample_episode_set(
         0,
     );
     let count = u64::from(count);
-    let per_scene: Vec<anyhow::Result<Vec<SampledEpisode>>> = scenes
+    let per_scene: Vec<Result<Vec<SampledEpisode>, EpisodeSetError>> = scenes
         .iter()
         .enumerate()
         .map(|(index, &id)| {
@@ -203,12 +234,10 @@ pub fn sample_episode_set(
             };
             sampler
                 .sample_validation_episodes(scene, split, task, first..last, seed)
-                .with_context(|| {
-                    format!(
-                        "sampling {} episodes in {}",
-                        task.name(),
-                        world.scenes.scenes[id as usize].name
-                    )
+                .map_err(|source| EpisodeSetError::Sampling {
+                    task,
+                    scene: world.scenes.scenes[id as usize].name.clone(),
+                    source,
                 })
         })
         .collect();
@@ -226,7 +255,7 @@ pub fn evaluation_episodes(
     world: &WorldData,
     task: Task,
     split: Split,
-) -> anyhow::Result<Vec<SampledEpisode>> {
+) -> Result<Vec<SampledEpisode>, EpisodeSetError> {
     if let Some(root) = &scenario.run.dataset {
         let path = episode_file_path(root, task, split);
         if path.exists() {
@@ -243,21 +272,20 @@ pub fn load_episode_file(
     world: &WorldData,
     task: Task,
     split: Split,
-) -> anyhow::Result<Vec<SampledEpisode>> {
+) -> Result<Vec<SampledEpisode>, EpisodeSetError> {
     let file = read_episode_file(path, task, split, &scene_names(world))?;
     file.episodes
         .into_par_iter()
         .map(|episode| {
             let scene = &world.scenes.scenes[episode.scene as usize];
             let (field, _) =
-                validate_episode(world.navigation.grid(episode.scene), scene, &episode)
-                    .with_context(|| {
-                        format!(
-                            "episode file {} holds an episode that cannot be solved in {}",
-                            path.display(),
-                            scene.name
-                        )
-                    })?;
+                validate_episode(world.navigation.grid(episode.scene), scene, &episode).map_err(
+                    |source| EpisodeSetError::Unsolvable {
+                        path: path.to_path_buf(),
+                        scene: scene.name.clone(),
+                        source,
+                    },
+                )?;
             Ok(SampledEpisode {
                 episode,
                 goal_field: Arc::new(field),

@@ -14,3 +14,4 @@ pub mod recording;
 pub mod run_recording;
 pub mod scenario;
 pub mod simulation;
+pub mod world_data;

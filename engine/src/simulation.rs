@@ -1,8 +1,5 @@
-//! Assembling a runnable engine: the world data built once per scenario (scenes, navigation grids),
-//! and [`EngineBuilder`], the one way to put a scenario, its episodes, a policy and researchers'
-//! plugins together into an initialised [`Engine`].
-
-use std::time::Instant;
+//! Assembling a runnable engine: [`EngineBuilder`], the one way to put a scenario, its world
+//! data, its episodes, a policy and researchers' plugins together into an initialised [`Engine`].
 
 use rayon::prelude::*;
 use vxn_components::{AgentBody, ConfigError, RewardWeights, Task, TaskRules};
@@ -10,45 +7,17 @@ use vxn_systems::acoustics::{AudioPlugin, AudioSetupError, AudioWorld};
 use vxn_systems::episodes::{ActiveEpisode, EpisodeSource, EpisodesPlugin, spawn_slots};
 use vxn_systems::locomotion::{Locomotion, LocomotionMode, LocomotionPlugin, RapierLocomotion};
 use vxn_systems::metrics::{MetricsPlugin, MetricsSummary};
-use vxn_systems::navigation::{NavigationGrid, NavigationLibrary, NavigationPlugin};
+use vxn_systems::navigation::NavigationPlugin;
 use vxn_systems::oracle::OraclePlugin;
 use vxn_systems::render::{ObservationRenderer, RenderError, RenderPlugin, RenderWorld};
 use vxn_systems::reward::RewardPlugin;
-use vxn_systems::scene::SceneLibrary;
 use vxn_systems::{Plugin, ScheduleError, SimulationApp, StepFailure, StepSet, StepTimings};
 
-use crate::episode_sets::training_source;
+use crate::episode_sets::{EpisodeSetError, training_source};
 use crate::policy_choice::{PolicyChoice, PolicyError, Sensors};
 use crate::policy_inference::{ActivePolicy, PolicyPlugin};
 use crate::scenario::Scenario;
-
-/// Everything built once from a scenario before stepping: the scene library and one navigation grid
-/// per scene.
-pub struct WorldData {
-    pub scenes: SceneLibrary,
-    pub navigation: NavigationLibrary,
-    /// Seconds spent generating scenes and navigation data.
-    pub build_seconds: f64,
-}
-
-impl WorldData {
-    /// Generates the scenario's scenes and their navigation grids (in parallel, deterministically).
-    pub fn build(scenario: &Scenario) -> Result<WorldData, ConfigError> {
-        let started = Instant::now();
-        let scenes = SceneLibrary::generate(&scenario.world, scenario.seed);
-        let grids = scenes
-            .scenes
-            .par_iter()
-            .map(|scene| NavigationGrid::from_scene(scene, &scenario.agent, &scenario.navigation))
-            .collect::<Result<Vec<NavigationGrid>, ConfigError>>()
-            .map_err(|error| error.within("navigation"))?;
-        Ok(WorldData {
-            scenes,
-            navigation: NavigationLibrary { grids },
-            build_seconds: started.elapsed().as_secs_f64(),
-        })
-    }
-}
+use crate::world_data::WorldData;
 
 /// The world every domain reads (scenes, navigation grids, the body, the rules, the reward
 /// weights, how moves are resolved), the episode slots with their source, and the plugins of the
@@ -99,8 +68,8 @@ pub enum EngineError {
     #[error(transparent)]
     Policy(#[from] PolicyError),
     /// The default training stream cannot be made from the scenario's train scenes.
-    #[error("the training episodes cannot be streamed")]
-    Episodes(#[source] anyhow::Error),
+    #[error(transparent)]
+    Episodes(#[from] EpisodeSetError),
     /// Two systems touch the same data unordered, or a plugin's ordering is contradictory.
     #[error(transparent)]
     Schedule(#[from] ScheduleError),
@@ -180,9 +149,7 @@ impl<'a> EngineBuilder<'a> {
         };
         let episodes = match self.episodes {
             Some(source) => source,
-            None => {
-                training_source(scenario, &world, &self.tasks).map_err(EngineError::Episodes)?
-            }
+            None => training_source(scenario, &world, &self.tasks)?,
         };
         let sensors = Sensors {
             render: scenario.render.as_ref(),

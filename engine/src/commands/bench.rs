@@ -17,7 +17,8 @@ use vxn_agents::vienna::ModuleTimings;
 use crate::episode_sets::{repeating_each_slot, training_source};
 use crate::policy_inference::ActivePolicy;
 use crate::scenario::Scenario;
-use crate::simulation::{Engine, WorldData};
+use crate::simulation::Engine;
+use crate::world_data::WorldData;
 
 /// What `vxn-engine bench` measures.
 #[derive(Debug, Serialize)]

@@ -6,7 +6,7 @@ use vxn_components::{Split, Task};
 use crate::dataset::{episode_file_path, write_episode_file};
 use crate::episode_sets::{episode_file, sample_episode_set, scene_names};
 use crate::scenario::Scenario;
-use crate::simulation::WorldData;
+use crate::world_data::WorldData;
 
 /// Writes `episodes` fixed episodes per task for `val_seen` and `val_unseen`, one Habitat gzip JSON
 /// file per task and split under `output`.

@@ -14,7 +14,8 @@ use vxn_systems::episodes::{EpisodeQueue, EpisodeSource};
 use crate::episode_sets::{prepare_episodes, sample_episode_set};
 use crate::policy_choice::PolicyChoice;
 use crate::scenario::Scenario;
-use crate::simulation::{Engine, WorldData};
+use crate::simulation::Engine;
+use crate::world_data::WorldData;
 
 pub use agent_info::agent_info;
 pub use audio::audio;

@@ -16,7 +16,8 @@ use crate::policy_choice::PolicyChoice;
 use crate::recording::EpisodeRecorder;
 use crate::run_recording::{MappedEpisode, RunRecording, RunRecordingPlugin};
 use crate::scenario::Scenario;
-use crate::simulation::{Engine, WorldData};
+use crate::simulation::Engine;
+use crate::world_data::WorldData;
 
 /// Command-line values that replace the scenario's.
 #[derive(Debug, Default)]

@@ -1,5 +1,6 @@
-//! Panoramic RGB-D observations rendered on the CPU: every agent's 12 sub-views, RGB and depth,
-//! ray cast in batches against a bounding-volume hierarchy of the scene's triangles.
+//! Panoramic RGB-D observations: every agent's 12 sub-views, RGB and depth, ray cast in batches on
+//! the CPU against a bounding-volume hierarchy of the scene's triangles, or rasterised in one
+//! batch by wgpu (see Backends below).
 //!
 //! # Conventions
 //!
@@ -22,7 +23,7 @@
 //!   agent and sub-view.
 //! - **Buffers**: see [`PanoramaBuffers`].
 //!
-//! # How it is fast
+//! # How the CPU backend is fast
 //!
 //! A [`SceneRaycaster`] holds a bounding-volume hierarchy built by the binned surface-area
 //! heuristic and flattened into four-wide nodes (child boxes stored axis by axis). Every
