@@ -287,3 +287,41 @@ fn open_first_set(mut timings: ResMut<StepTimings>) {
 fn close_last_set(mut timings: ResMut<StepTimings>) {
     timings.mark_boundary(Some(StepSet::Observe as usize));
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Fails in the steps it is told to, with a message naming the step.
+    fn failing_in(steps: &'static [u64]) -> impl FnMut(Res<StepClock>) -> Result<(), String> {
+        move |clock| match steps.contains(&clock.step) {
+            true => Err(format!("broken in step {}", clock.step)),
+            false => Ok(()),
+        }
+    }
+
+    #[test]
+    fn a_failing_system_fails_its_step_by_name_and_later_steps_run_on() {
+        let mut app = SimulationApp::new();
+        // Two systems that may run side by side both fail in step 1; the step names the
+        // alphabetically first, whichever thread reported first.
+        app.add_systems(
+            StepSet::Observe,
+            failing_in(&[1]).pipe(report_failure("render::b")),
+        )
+        .add_systems(
+            StepSet::Observe,
+            failing_in(&[1, 2]).pipe(report_failure("acoustics::a")),
+        );
+        app.initialize().unwrap();
+        assert!(app.step().is_ok());
+        let failure = app.step().unwrap_err();
+        assert_eq!((failure.system, failure.step), ("acoustics::a", 1));
+        assert_eq!(failure.cause.to_string(), "broken in step 1");
+        assert_eq!(failure.to_string(), "acoustics::a failed in step 1");
+        // The other failure of step 1 is not carried into step 2.
+        let failure = app.step().unwrap_err();
+        assert_eq!((failure.system, failure.step), ("acoustics::a", 2));
+        assert!(app.step().is_ok());
+    }
+}

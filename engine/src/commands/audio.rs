@@ -238,14 +238,7 @@ fn write_impulse_response(
     listener: &ListenerState,
     output: &Path,
 ) -> anyhow::Result<()> {
-    let ear = audio.observer().grid().ear(listener.position);
-    let response = room_impulse_response(
-        &audio.scenes()[listener.scene],
-        acoustics,
-        listener.source,
-        ear,
-    );
-    let binaural = render_binaural(&response, listener.yaw, acoustics, audio.observer().head());
+    let binaural = binaural_response(audio, acoustics, listener);
     let peak = binaural
         .left
         .iter()
@@ -263,6 +256,22 @@ fn write_impulse_response(
         &output.join("impulse_response.png"),
     )
     .context("writing impulse_response.png")
+}
+
+/// The binaural room impulse response `listener` hears, from the grid point of its position.
+fn binaural_response(
+    audio: &AudioWorld,
+    acoustics: &AcousticsConfig,
+    listener: &ListenerState,
+) -> BinauralResponse {
+    let ear = audio.observer().grid().ear(listener.position);
+    let response = room_impulse_response(
+        &audio.scenes()[listener.scene],
+        acoustics,
+        listener.source,
+        ear,
+    );
+    render_binaural(&response, listener.yaw, acoustics, audio.observer().head())
 }
 
 /// One line per summary: the WAV, where its source is and the cues a listener checks.
@@ -351,14 +360,7 @@ fn first_arrival_cues(
     acoustics: &AcousticsConfig,
     listener: &ListenerState,
 ) -> (f32, f32) {
-    let ear = audio.observer().grid().ear(listener.position);
-    let response = room_impulse_response(
-        &audio.scenes()[listener.scene],
-        acoustics,
-        listener.source,
-        ear,
-    );
-    let binaural = render_binaural(&response, listener.yaw, acoustics, audio.observer().head());
+    let binaural = binaural_response(audio, acoustics, listener);
     let rate = acoustics.sample_rate as f32;
     let peak = binaural
         .left
