@@ -136,6 +136,16 @@ impl ConfigChecks {
         }
     }
 
+    /// A finite number above zero.
+    pub fn positive(&mut self, key: &str, value: f64) {
+        if !(value.is_finite() && value > 0.0) {
+            self.fail(
+                key,
+                format!("expected a positive number, found {}", Short(value)),
+            );
+        }
+    }
+
     /// Any finite number.
     pub fn finite(&mut self, key: &str, value: f64) {
         if !value.is_finite() {

@@ -102,9 +102,7 @@ impl AcousticsConfig {
             ("ray_roulette_db", self.ray_roulette_db),
         ];
         for (key, value) in positive {
-            if !(value.is_finite() && value > 0.0) {
-                checks.fail(key, format!("expected a positive number, found {value}"));
-            }
+            checks.positive(key, f64::from(value));
         }
         if !(self.max_duration_seconds > 0.0 && self.max_duration_seconds <= 60.0) {
             checks.fail(

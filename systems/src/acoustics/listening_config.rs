@@ -76,9 +76,7 @@ impl ListeningConfig {
             ("listener_height", self.listener_height),
         ];
         for (key, value) in positive {
-            if !(value.is_finite() && value > 0.0) {
-                checks.fail(key, format!("expected a positive number, found {value}"));
-            }
+            checks.positive(key, f64::from(value));
         }
         if self.response_block_points == 0 {
             checks.fail("response_block_points", "expected at least 1, found 0");

@@ -57,9 +57,7 @@ impl InstructionConfig {
             ("turn_into_distance", self.turn_into_distance),
         ];
         for (key, value) in positive {
-            if !(value.is_finite() && value > 0.0) {
-                checks.fail(key, format!("expected a positive number, found {value}"));
-            }
+            checks.positive(key, f64::from(value));
         }
         let ordered = 0.0 <= self.min_turn_degrees
             && self.min_turn_degrees <= self.slight_turn_degrees

@@ -152,9 +152,7 @@ impl EpisodeSamplingConfig {
             ),
         ];
         for (key, value) in positive {
-            if !(value.is_finite() && value > 0.0) {
-                checks.fail(key, format!("expected a positive number, found {value}"));
-            }
+            checks.positive(key, f64::from(value));
         }
         if !(0.0..=1.0).contains(&self.ratio_sample_rate) {
             checks.fail(
