@@ -6,13 +6,19 @@ use candle_nn::{Linear, Module, VarBuilder, linear, linear_no_bias};
 
 use crate::perception::SensorFeatures;
 
-/// A policy's outputs: action logits (STOP last) and state values.
+/// A policy's outputs: action logits (STOP last), state values, and the history entries the
+/// network's memory of the episode is built from.
 #[derive(Clone, Debug)]
 pub struct PolicyOutput {
     /// `[rows, 13]` for a step, `[episodes, steps, 13]` for episodes.
     pub logits: Tensor,
     /// `[rows]` or `[episodes, steps]`.
     pub values: Tensor,
+    /// `[rows, width]` or `[episodes, steps, width]`: what each step adds to the episode's
+    /// history (VIENNA's navigation tokens, Seq2Seq's LSTM inputs). Given back as a segment's
+    /// earlier entries ([`crate::inputs::SegmentInputs`]), they let a forward pass continue an
+    /// episode without its earlier observations.
+    pub history_entries: Tensor,
 }
 
 /// The action head (Eq. 10): `p_i = softmax_i(avg(C_t) W^p b_i)` over the 12 sub-view

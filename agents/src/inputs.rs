@@ -322,6 +322,94 @@ pub struct EpisodeInputs<'a> {
     pub targets: &'a Targets,
 }
 
+/// Segments of episodes, each continuing its episode's earlier steps: what a PPO update over one
+/// rollout needs when episodes began in an earlier rollout.
+#[derive(Clone, Copy, Debug)]
+pub struct SegmentInputs<'a> {
+    /// The segments' own steps, padded at the end to a common length, as for whole episodes;
+    /// the previous action at a segment's first step is the action taken before it
+    /// ([`NO_PREVIOUS_ACTION`] where the segment begins its episode).
+    pub steps: EpisodeInputs<'a>,
+    /// Per segment, the history entries ([`crate::PolicyOutput::history_entries`]) of its
+    /// episode's steps before the segment, `[earlier steps, width]`; `None` where the segment
+    /// begins its episode. They enter the forward pass as constants (no gradient).
+    pub earlier: &'a [Option<Tensor>],
+}
+
+/// Every segment's history entries after its earlier ones, padded at the end:
+/// `sequences` `[segments, length, width]`, with the flat row (`segment · length + position`)
+/// of each of the segments' own steps in `own_rows` `[segments · steps]` u32.
+pub(crate) struct JoinedHistory {
+    pub sequences: Tensor,
+    pub own_rows: Tensor,
+}
+
+impl JoinedHistory {
+    /// Joins `earlier` (one entry per segment) before `own` `[segments, steps, width]`.
+    pub fn new(earlier: &[Option<Tensor>], own: &Tensor) -> AgentResult<Self> {
+        let (segments, steps, width) = own.dims3()?;
+        if earlier.len() != segments {
+            return Err(AgentError::Input(format!(
+                "earlier history entries for {} segments, the inputs have {segments}",
+                earlier.len()
+            )));
+        }
+        let mut earlier_counts = Vec::with_capacity(segments);
+        for entries in earlier {
+            let count = match entries {
+                None => 0,
+                Some(entries) => {
+                    let (count, entry_width) = entries.dims2()?;
+                    if entry_width != width {
+                        return Err(AgentError::Input(format!(
+                            "earlier history entries of width {entry_width}, the model's are {width}"
+                        )));
+                    }
+                    count
+                }
+            };
+            earlier_counts.push(count);
+        }
+        let longest = earlier_counts.iter().copied().max().unwrap_or(0);
+        let length = longest + steps;
+        let own_rows: Vec<u32> = earlier_counts
+            .iter()
+            .enumerate()
+            .flat_map(|(segment, &count)| {
+                (0..steps).map(move |step| (segment * length + count + step) as u32)
+            })
+            .collect();
+        let sequences = if longest == 0 {
+            own.clone()
+        } else {
+            let mut rows = Vec::with_capacity(segments);
+            for (segment, entries) in earlier.iter().enumerate() {
+                let mut parts = Vec::with_capacity(3);
+                if let Some(entries) = entries {
+                    parts.push(entries.detach().to_dtype(own.dtype())?);
+                }
+                parts.push(own.get(segment)?);
+                let padding = longest - earlier_counts[segment];
+                if padding > 0 {
+                    parts.push(Tensor::zeros((padding, width), own.dtype(), own.device())?);
+                }
+                rows.push(Tensor::cat(&parts, 0)?);
+            }
+            Tensor::stack(&rows, 0)?
+        };
+        Ok(Self {
+            sequences,
+            own_rows: Tensor::new(own_rows.as_slice(), own.device())?,
+        })
+    }
+
+    /// The segments' own rows of `joined` `[segments, length, …]`, as `[segments · steps, …]`.
+    pub fn own(&self, joined: &Tensor) -> AgentResult<Tensor> {
+        let flat = joined.flatten_to(1)?;
+        Ok(flat.index_select(&self.own_rows, 0)?)
+    }
+}
+
 /// Checks a step's inputs against `slot_count` slots; returns the number of rows.
 pub(crate) fn check_step_inputs(inputs: &StepInputs, slot_count: usize) -> AgentResult<usize> {
     let rows = inputs.slots.len();

@@ -28,7 +28,7 @@ pub use architecture::{Architecture, Preset};
 pub use checkpoint::config_path;
 pub use error::{AgentError, AgentResult};
 pub use heads::PolicyOutput;
-pub use inputs::{EpisodeInputs, StepInputs};
+pub use inputs::{EpisodeInputs, SegmentInputs, StepInputs};
 pub use model::{ModelConfig, ModelState, NavigationModel, Network, ParameterCounts};
 pub use neural_policy::NeuralPolicy;
 pub use nn::ConvLayerConfig;

@@ -11,7 +11,7 @@ use vxn_components::Task;
 
 use crate::architecture::{Architecture, Preset};
 use crate::heads::PolicyOutput;
-use crate::inputs::{EpisodeInputs, ObservationLayout, StepInputs};
+use crate::inputs::{EpisodeInputs, ObservationLayout, SegmentInputs, StepInputs};
 use crate::nn::seeded_var_builder;
 use crate::perception::PerceptionConfig;
 use crate::seq2seq::{Seq2Seq, Seq2SeqConfig, Seq2SeqState};
@@ -216,6 +216,15 @@ impl NavigationModel {
         match &self.network {
             Network::Vienna(network) => network.forward_episodes(inputs),
             Network::Seq2Seq(network) => network.forward_episodes(inputs),
+        }
+    }
+
+    /// Segments of episodes continuing earlier history entries (see
+    /// [`Vienna::forward_segments`]).
+    pub fn forward_segments(&self, inputs: &SegmentInputs) -> AgentResult<PolicyOutput> {
+        match &self.network {
+            Network::Vienna(network) => network.forward_segments(inputs),
+            Network::Seq2Seq(network) => network.forward_segments(inputs),
         }
     }
 }

@@ -9,7 +9,10 @@ use vxn_components::{ACTION_COUNT, SUB_VIEW_COUNT, Task};
 
 use crate::architecture::Preset;
 use crate::heads::{ActionHead, PolicyOutput, ValueHead};
-use crate::inputs::{EpisodeInputs, StepInputs, check_episode_inputs, check_step_inputs};
+use crate::inputs::{
+    EpisodeInputs, JoinedHistory, SegmentInputs, StepInputs, check_episode_inputs,
+    check_step_inputs,
+};
 use crate::perception::{
     IntraModalEncoders, PerceptionConfig, SensorFeatures, TargetEmbeddingEncoder,
 };
@@ -108,36 +111,49 @@ impl Seq2Seq {
     /// Whole episodes from their first step: logits `[episodes, steps, 13]`, values
     /// `[episodes, steps]`.
     pub fn forward_episodes(&self, inputs: &EpisodeInputs) -> AgentResult<PolicyOutput> {
-        let (episodes, steps) = check_episode_inputs(inputs)?;
-        let rows = episodes * steps;
+        let earlier = vec![None; inputs.tasks.len()];
+        self.forward_segments(&SegmentInputs {
+            steps: *inputs,
+            earlier: &earlier,
+        })
+    }
+
+    /// Segments of episodes: each segment's own steps are encoded with gradients, its earlier
+    /// LSTM inputs (`inputs.earlier`) run through the LSTM first as constants, and the outputs
+    /// are the segment's own steps': logits `[segments, steps, 13]`, values
+    /// `[segments, steps]`. With the entries the step path made, this equals [`Self::step`].
+    pub fn forward_segments(&self, inputs: &SegmentInputs) -> AgentResult<PolicyOutput> {
+        let own = &inputs.steps;
+        let (segments, steps) = check_episode_inputs(own)?;
+        let rows = segments * steps;
         let d = self.config.perception.hidden_size;
-        let features = self
-            .intra_modal_encoders
-            .forward(inputs.observations, rows)?;
+        let features = self.intra_modal_encoders.forward(own.observations, rows)?;
         let embedding = self
             .target_description
-            .forward(inputs.targets, &self.intra_modal_encoders)?;
+            .forward(own.targets, &self.intra_modal_encoders)?;
         let target_mean = embedding
             .mean
             .unsqueeze(1)?
-            .broadcast_as((episodes, steps, d))?
+            .broadcast_as((segments, steps, d))?
             .contiguous()?
             .reshape((rows, d))?;
         let input = self
             .planner_input(
                 &features,
                 &target_mean,
-                &inputs.previous_actions.flatten_all()?,
+                &own.previous_actions.flatten_all()?,
             )?
-            .reshape((episodes, steps, 3 * d))?;
-        let states = self.planner.seq(&input)?;
+            .reshape((segments, steps, 3 * d))?;
+        let joined = JoinedHistory::new(inputs.earlier, &input)?;
+        let states = self.planner.seq(&joined.sequences)?;
         let hidden: Vec<Tensor> = states.iter().map(|state| state.h().clone()).collect();
-        let hidden = Tensor::stack(&hidden, 1)?.reshape((rows, d))?;
+        let hidden = joined.own(&Tensor::stack(&hidden, 1)?)?;
         let logits = self.action_head.forward(&hidden, &features)?;
         let values = self.value_head.forward(&hidden)?;
         Ok(PolicyOutput {
-            logits: logits.reshape((episodes, steps, ()))?,
-            values: values.reshape((episodes, steps))?,
+            logits: logits.reshape((segments, steps, ()))?,
+            values: values.reshape((segments, steps))?,
+            history_entries: input,
         })
     }
 
@@ -209,7 +225,11 @@ impl Seq2Seq {
         }
         let logits = self.action_head.forward(next.h(), &features)?;
         let values = self.value_head.forward(next.h())?;
-        Ok(PolicyOutput { logits, values })
+        Ok(PolicyOutput {
+            logits,
+            values,
+            history_entries: input,
+        })
     }
 
     fn device(&self) -> Device {
@@ -242,7 +262,9 @@ struct Seq2SeqMemory {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::test_support::{EpisodeData, max_difference, step_by_step, tiny_perception};
+    use crate::test_support::{
+        EpisodeData, check_segments_continue_steps, max_difference, step_by_step, tiny_perception,
+    };
     use crate::{ModelConfig, NavigationModel};
 
     fn model(perception: PerceptionConfig) -> NavigationModel {
@@ -274,6 +296,7 @@ mod tests {
         assert!(max_difference(&full.values, &values) <= 1e-4);
         let stop = full.logits.narrow(2, 12, 1).unwrap();
         assert_eq!(max_difference(&stop, &stop.zeros_like().unwrap()), 0.0);
+        check_segments_continue_steps(&model, &data, &[4, 0, 7, 2, 9]);
     }
 
     #[test]

@@ -13,6 +13,7 @@ use crate::perception::{
     EncoderConfig, ImageBackboneConfig, LanguageConfig, Modalities, PerceptionConfig,
     TargetEmbeddingVariant, conv,
 };
+use crate::PolicyOutput;
 use crate::vienna::ViennaConfig;
 
 /// A tiny perception: d = 16, 16² RGB-D, 8×8 spectrograms, a 2×2 token grid, N_L = 6.
@@ -257,39 +258,107 @@ impl EpisodeData {
     }
 }
 
-/// Runs `data` step by step through `model` (slot `b` = episode `b`), stacking the outputs to
-/// `[episodes, steps, …]`.
-pub fn step_by_step(model: &crate::NavigationModel, data: &EpisodeData) -> (Tensor, Tensor) {
+/// The outputs of every step of `data` run step by step through `model` (slot `b` = episode
+/// `b`).
+pub fn step_outputs(model: &crate::NavigationModel, data: &EpisodeData) -> Vec<PolicyOutput> {
     let (episodes, steps) = data.previous_actions.dims2().unwrap();
     let mut state = model.new_state(episodes);
     let slots: Vec<usize> = (0..episodes).collect();
     let no_targets = Targets::default();
-    let mut logits = Vec::new();
-    let mut values = Vec::new();
-    for step in 0..steps {
-        let starts = vec![step == 0; episodes];
-        let observations = data.step_observations(step);
-        let actions = data.step_actions(step);
-        let output = model
-            .step(
-                &mut state,
-                &crate::StepInputs {
-                    slots: &slots,
-                    tasks: &data.tasks,
-                    episode_starts: &starts,
-                    observations: &observations,
-                    previous_actions: &actions,
-                    targets: if step == 0 {
-                        &data.targets
-                    } else {
-                        &no_targets
+    (0..steps)
+        .map(|step| {
+            let starts = vec![step == 0; episodes];
+            let observations = data.step_observations(step);
+            let actions = data.step_actions(step);
+            model
+                .step(
+                    &mut state,
+                    &crate::StepInputs {
+                        slots: &slots,
+                        tasks: &data.tasks,
+                        episode_starts: &starts,
+                        observations: &observations,
+                        previous_actions: &actions,
+                        targets: if step == 0 {
+                            &data.targets
+                        } else {
+                            &no_targets
+                        },
                     },
-                },
-            )
-            .unwrap();
-        logits.push(output.logits);
-        values.push(output.values);
+                )
+                .unwrap()
+        })
+        .collect()
+}
+
+/// Checks that segments of `data`'s episodes — episode `b` from step `starts[b]` on, for the
+/// steps left after the latest start — continuing the step path's history entries give the
+/// step path's logits and values (to 1e-4), as a PPO update over a later rollout needs.
+pub fn check_segments_continue_steps(
+    model: &crate::NavigationModel,
+    data: &EpisodeData,
+    starts: &[usize],
+) {
+    let (episodes, steps) = data.previous_actions.dims2().unwrap();
+    let outputs = step_outputs(model, data);
+    let length = steps - starts.iter().max().unwrap();
+    let stack_steps = |pick: &dyn Fn(&PolicyOutput) -> &Tensor, episode: usize, first: usize| {
+        let rows: Vec<Tensor> = (first..first + length)
+            .map(|step| pick(&outputs[step]).get(episode).unwrap())
+            .collect();
+        Tensor::stack(&rows, 0).unwrap()
+    };
+    let own = |tensor: &Tensor| -> Tensor {
+        let rows: Vec<Tensor> = (0..episodes)
+            .map(|episode| tensor.get(episode).unwrap().narrow(0, starts[episode], length).unwrap())
+            .collect();
+        Tensor::stack(&rows, 0).unwrap()
+    };
+    let observations = Observations {
+        rgb: data.observations.rgb.as_ref().map(own),
+        depth: data.observations.depth.as_ref().map(own),
+        audio: data.observations.audio.as_ref().map(own),
+    };
+    let previous_actions = own(&data.previous_actions);
+    let earlier: Vec<Option<Tensor>> = (0..episodes)
+        .map(|episode| {
+            (starts[episode] > 0).then(|| {
+                let rows: Vec<Tensor> = (0..starts[episode])
+                    .map(|step| outputs[step].history_entries.get(episode).unwrap())
+                    .collect();
+                Tensor::stack(&rows, 0).unwrap()
+            })
+        })
+        .collect();
+    let segments = model
+        .forward_segments(&crate::SegmentInputs {
+            steps: crate::EpisodeInputs {
+                tasks: &data.tasks,
+                observations: &observations,
+                previous_actions: &previous_actions,
+                targets: &data.targets,
+            },
+            earlier: &earlier,
+        })
+        .unwrap();
+    for episode in 0..episodes {
+        let first = starts[episode];
+        let logits = stack_steps(&|output| &output.logits, episode, first);
+        let values = stack_steps(&|output| &output.values, episode, first);
+        let entries = stack_steps(&|output| &output.history_entries, episode, first);
+        let segment = |tensor: &Tensor| tensor.get(episode).unwrap();
+        assert!(max_difference(&segment(&segments.logits), &logits) <= 1e-4);
+        assert!(max_difference(&segment(&segments.values), &values) <= 1e-4);
+        assert!(max_difference(&segment(&segments.history_entries), &entries) <= 1e-4);
     }
+}
+
+/// Runs `data` step by step through `model` (slot `b` = episode `b`), stacking the outputs to
+/// `[episodes, steps, …]`.
+pub fn step_by_step(model: &crate::NavigationModel, data: &EpisodeData) -> (Tensor, Tensor) {
+    let outputs = step_outputs(model, data);
+    let logits: Vec<Tensor> = outputs.iter().map(|output| output.logits.clone()).collect();
+    let values: Vec<Tensor> = outputs.iter().map(|output| output.values.clone()).collect();
     (
         Tensor::stack(&logits, 1).unwrap(),
         Tensor::stack(&values, 1).unwrap(),

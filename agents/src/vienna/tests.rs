@@ -4,7 +4,9 @@ use vxn_components::Task;
 use super::*;
 use crate::inputs::Targets;
 use crate::perception::{Modalities, PerceptionConfig, TargetEmbeddingVariant};
-use crate::test_support::{EpisodeData, max_difference, step_by_step, tiny_vienna};
+use crate::test_support::{
+    EpisodeData, check_segments_continue_steps, max_difference, step_by_step, tiny_vienna,
+};
 use crate::{ModelConfig, NavigationModel, Network, Preset, StepInputs};
 
 fn build(config: ViennaConfig, seed: u64) -> NavigationModel {
@@ -136,6 +138,16 @@ fn incremental_steps_equal_the_full_sequence_over_forty_steps() {
     eprintln!("incremental vs full: logits {logit_error:e}, values {value_error:e}");
     assert!(logit_error <= 1e-4, "logits differ by {logit_error}");
     assert!(value_error <= 1e-4, "values differ by {value_error}");
+}
+
+/// A PPO update sees episodes that began in an earlier rollout as segments continuing the
+/// navigation tokens the rollout stored; they must give the rollout's outputs.
+#[test]
+fn segments_continuing_stored_tokens_equal_the_step_path() {
+    let config = tiny_vienna();
+    let model = build(config.clone(), 15);
+    let data = EpisodeData::random(&config.perception, &Task::ALL, 14, 16);
+    check_segments_continue_steps(&model, &data, &[0, 5, 9, 3]);
 }
 
 #[test]

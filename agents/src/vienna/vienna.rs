@@ -13,7 +13,10 @@ use super::target_guided_cross_modal_encoder::TargetGuidedCrossModalEncoder;
 use super::target_parser::TargetParser;
 use super::vienna_config::ViennaConfig;
 use crate::heads::{ActionHead, PolicyOutput, ValueHead};
-use crate::inputs::{EpisodeInputs, StepInputs, check_episode_inputs, check_step_inputs};
+use crate::inputs::{
+    EpisodeInputs, JoinedHistory, SegmentInputs, StepInputs, check_episode_inputs,
+    check_step_inputs,
+};
 use crate::nn::{KeyValueCache, attend};
 use crate::perception::IntraModalEncoders;
 use crate::{AgentError, AgentResult};
@@ -74,53 +77,77 @@ impl Vienna {
         &self.config
     }
 
-    /// Whole episodes from their first step, as PPO updates need them: logits
-    /// `[episodes, steps, 13]` and values `[episodes, steps]`. Causal: step `t`'s outputs
-    /// depend on steps `0..=t` only, so shorter episodes may be padded at the end.
+    /// Whole episodes from their first step: logits `[episodes, steps, 13]` and values
+    /// `[episodes, steps]`. Causal: step `t`'s outputs depend on steps `0..=t` only, so shorter
+    /// episodes may be padded at the end.
     pub fn forward_episodes(&self, inputs: &EpisodeInputs) -> AgentResult<PolicyOutput> {
-        let (episodes, steps) = check_episode_inputs(inputs)?;
-        let rows = episodes * steps;
+        let earlier = vec![None; inputs.tasks.len()];
+        self.forward_segments(&SegmentInputs {
+            steps: *inputs,
+            earlier: &earlier,
+        })
+    }
+
+    /// Segments of episodes, as PPO updates need them: each segment's own steps are encoded
+    /// with gradients, its earlier navigation tokens (`inputs.earlier`) join them as constants
+    /// before the episodic history encoder, and the outputs are the segment's own steps':
+    /// logits `[segments, steps, 13]`, values `[segments, steps]`. With the tokens the step
+    /// path made, this equals [`Self::step`] at the same steps.
+    pub fn forward_segments(&self, inputs: &SegmentInputs) -> AgentResult<PolicyOutput> {
+        let own = &inputs.steps;
+        let (segments, steps) = check_episode_inputs(own)?;
+        let rows = segments * steps;
         let d = self.config.perception.hidden_size;
-        let features = self
-            .intra_modal_encoders
-            .forward(inputs.observations, rows)?;
+        let features = self.intra_modal_encoders.forward(own.observations, rows)?;
         let embedding = self
             .target_parser
-            .embed_targets(inputs.targets, &self.intra_modal_encoders)?;
+            .embed_targets(own.targets, &self.intra_modal_encoders)?;
         let normalised_targets = self.target_parser.normalise_targets(&embedding.tokens)?;
         let target_mean = embedding
             .mean
             .unsqueeze(1)?
-            .broadcast_as((episodes, steps, d))?
+            .broadcast_as((segments, steps, d))?
             .contiguous()?
             .reshape((rows, d))?;
         let attended = self
             .target_guided_cross_modal_encoder
             .forward(&target_mean, &features)?;
         let observation = self.multisensory_integration.forward(&attended)?;
-        let step_numbers: Vec<usize> = (0..episodes).flat_map(|_| 0..steps).collect();
+        let earlier_counts: Vec<usize> = inputs
+            .earlier
+            .iter()
+            .map(|entries| entries.as_ref().map_or(Ok(0), |entries| entries.dim(0)))
+            .collect::<Result<_>>()?;
+        let step_numbers: Vec<usize> = earlier_counts
+            .iter()
+            .flat_map(|&first| first..first + steps)
+            .collect();
         let tokens = self
             .navigation_token
             .forward(
                 &observation,
-                &inputs.previous_actions.flatten_all()?,
+                &own.previous_actions.flatten_all()?,
                 &step_numbers,
             )?
-            .reshape((episodes, steps, d))?;
-        let history = self.episodic_history_encoder.forward(&tokens)?;
-        let history_mean = running_average(steps, history.device())?.broadcast_matmul(&history)?;
+            .reshape((segments, steps, d))?;
+        let joined = JoinedHistory::new(inputs.earlier, &tokens)?;
+        let length = joined.sequences.dim(1)?;
+        let history = self.episodic_history_encoder.forward(&joined.sequences)?;
+        let history_mean =
+            running_average(length, history.device())?.broadcast_matmul(&history)?;
         let queries = self
             .target_parser
             .forward(&history_mean, &normalised_targets)?;
         let context = self
             .multitask_planner
-            .forward(&queries, &history, inputs.tasks)?;
-        let context_mean = context.mean(2)?.reshape((rows, d))?;
+            .forward(&queries, &history, own.tasks)?;
+        let context_mean = joined.own(&context.mean(2)?)?;
         let logits = self.action_head.forward(&context_mean, &features)?;
         let values = self.value_head.forward(&context_mean)?;
         Ok(PolicyOutput {
-            logits: logits.reshape((episodes, steps, ()))?,
-            values: values.reshape((episodes, steps))?,
+            logits: logits.reshape((segments, steps, ()))?,
+            values: values.reshape((segments, steps))?,
+            history_entries: tokens,
         })
     }
 
@@ -211,7 +238,11 @@ impl Vienna {
         timings.heads += lap(&mut clock);
         timings.steps = 1;
         state.timings.add(&timings);
-        Ok(PolicyOutput { logits, values })
+        Ok(PolicyOutput {
+            logits,
+            values,
+            history_entries: tokens,
+        })
     }
 
     fn device(&self) -> Device {
