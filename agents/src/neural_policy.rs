@@ -6,7 +6,7 @@ use crate::inputs::{NO_PREVIOUS_ACTION, Observations, StepInputs, Target, Target
 use crate::model::{ModelState, NavigationModel};
 use crate::policy::SlotObservations;
 use crate::vienna::ModuleTimings;
-use crate::{AgentError, AgentResult, Policy, PolicyBatch};
+use crate::{AgentError, AgentResult, Policy, PolicyBatch, PolicyOutput};
 
 /// A learned policy acting greedily (argmax, as the paper tests): one multitask model for every
 /// task, or one single-task model per task, each with its per-slot memory. Every step is one
@@ -142,7 +142,15 @@ impl NeuralPolicy {
             if rows.is_empty() {
                 continue;
             }
-            let chosen = step_member(member, &rows, batch, observations, &self.previous_actions)?;
+            let output = step_rows(
+                &member.model,
+                &mut member.state,
+                &rows,
+                batch,
+                observations,
+                &self.previous_actions,
+            )?;
+            let chosen = output.logits.argmax(1)?.to_vec1::<u32>()?;
             for (&slot, action) in rows.iter().zip(chosen) {
                 actions[slot] = Action(action as u8);
                 self.previous_actions[slot] = action;
@@ -164,15 +172,18 @@ impl NeuralPolicy {
     }
 }
 
-/// One batched step of `member` over `rows` (slot indices); returns the argmax action per row.
-fn step_member(
-    member: &mut Member,
+/// One batched step of `model` with its per-slot `state` over `rows` (slot indices, each
+/// continuing its slot's episode or starting one where the batch says so), reading the rows'
+/// observations and the targets of starting rows; `previous_actions` holds every slot's last
+/// action.
+pub(crate) fn step_rows(
+    model: &NavigationModel,
+    state: &mut ModelState,
     rows: &[usize],
     batch: &PolicyBatch,
     observations: &SlotObservations,
     previous_actions: &[u32],
-) -> AgentResult<Vec<u32>> {
-    let model = &member.model;
+) -> AgentResult<PolicyOutput> {
     let layout = *model.observation_layout();
     let slots = previous_actions.len();
     let device = model.device().clone();
@@ -214,8 +225,8 @@ fn step_member(
         })
         .collect();
     let previous = Tensor::new(previous.as_slice(), &device)?;
-    let output = model.step(
-        &mut member.state,
+    model.step(
+        state,
         &StepInputs {
             slots: rows,
             tasks: &tasks,
@@ -224,8 +235,7 @@ fn step_member(
             previous_actions: &previous,
             targets: &targets,
         },
-    )?;
-    Ok(output.logits.argmax(1)?.to_vec1::<u32>()?)
+    )
 }
 
 /// The rows `rows` of a `[slots, per_row]` buffer: borrowed whole when every slot is a row,

@@ -45,7 +45,7 @@ impl OraclePolicy {
     /// STOP at the goal; otherwise the move that gets closest or, where no single move gets closer
     /// (a corner the 12 headings cannot slide out of), the first move of the best two-move
     /// sequence; STOP when neither helps.
-    fn choose(&self, hint: &OracleHint) -> Action {
+    pub fn choose(&self, hint: &OracleHint) -> Action {
         if hint.distance_now <= self.stop_distance {
             return Action::STOP;
         }

@@ -8,6 +8,7 @@ mod config_error;
 mod episode;
 mod rules;
 mod scene;
+mod seeds;
 mod task;
 
 pub use action::{ACTION_COUNT, Action, SUB_VIEW_COUNT, SUB_VIEW_SPACING_RADIANS};
@@ -25,4 +26,5 @@ pub use scene::{
     Door, InstanceId, Material, MaterialId, OCTAVE_BANDS_HZ, ObjectInstance, Pattern, Rect, Room,
     RoomId, Scene, SceneId, SceneSplit, SemanticClass, TriangleLabel, TriangleMesh,
 };
+pub use seeds::stream_seed;
 pub use task::{Split, Task};

@@ -1,4 +1,5 @@
-//! The command-line interface: `run`, `bench`, `render`, `audio`, `agent info` and `dataset generate`.
+//! The command-line interface: `run`, `train`, `bench`, `render`, `audio`, `agent info` and
+//! `dataset generate`.
 
 use std::path::PathBuf;
 
@@ -35,6 +36,18 @@ enum Action {
         /// untrained `vienna:PRESET` / `seq2seq:PRESET`.
         #[arg(long)]
         policy: Option<PolicyChoice>,
+    },
+    /// Train the scenario's `[train]` model (MDPPO or imitation of the oracle) on its training
+    /// stream; writes checkpoints/, metrics.jsonl and curves.png into the output directory.
+    Train {
+        /// The scenario TOML file.
+        scenario: PathBuf,
+        /// Output directory (default: runs/NAME-train).
+        #[arg(long)]
+        output: Option<PathBuf>,
+        /// Continue from the latest complete checkpoint in the output directory.
+        #[arg(long)]
+        resume: bool,
     },
     /// Measure throughput on streamed training episodes.
     Bench {
@@ -123,6 +136,11 @@ impl Command {
                     policy,
                 },
             ),
+            Action::Train {
+                scenario,
+                output,
+                resume,
+            } => commands::train(&scenario, output, resume),
             Action::Bench { scenario, json } => commands::bench(&scenario, json),
             Action::Agent {
                 action: AgentAction::Info { preset },

@@ -8,7 +8,7 @@ use std::sync::Arc;
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use rayon::prelude::*;
-use vxn_components::{Episode, EpisodeGoal, SceneId, SceneSplit, Split, Task};
+use vxn_components::{Episode, EpisodeGoal, SceneId, SceneSplit, Split, Task, stream_seed};
 use vxn_systems::episodes::{EpisodeSampler, EpisodeSource, PreparedEpisode};
 use vxn_systems::navigation::NavigationLibrary;
 use vxn_systems::scene::SceneLibrary;
@@ -51,20 +51,6 @@ pub enum EpisodeSetError {
         #[source]
         source: EpisodeError,
     },
-}
-
-/// A seed for one named random stream of a run, so that streams never share draws.
-pub fn stream_seed(seed: u64, stream: &str, index: u64) -> u64 {
-    // FNV-1a over the stream name, mixed with the run seed and index (SplitMix64 finaliser).
-    let mut hash = 0xcbf2_9ce4_8422_2325u64;
-    for byte in stream.bytes() {
-        hash = (hash ^ u64::from(byte)).wrapping_mul(0x0100_0000_01b3);
-    }
-    let mut mixed =
-        hash ^ seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ index.wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    mixed = (mixed ^ (mixed >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    mixed = (mixed ^ (mixed >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    mixed ^ (mixed >> 31)
 }
 
 /// The scenes that host a split's episodes: train scenes for `train` and `val_seen`.

@@ -210,7 +210,7 @@ impl PolicyChoice {
 }
 
 /// Fails, saying what to set, unless the scenario's `sensors` make what `model` reads.
-fn check_sensors(model: &NavigationModel, sensors: Sensors) -> Result<(), String> {
+pub(crate) fn check_sensors(model: &NavigationModel, sensors: Sensors) -> Result<(), String> {
     let perception = model.config().perception();
     let layout = model.observation_layout();
     let modalities = perception.modalities;

@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 use vxn_agents::PolicyKind;
+use vxn_agents::training::TrainingConfig;
 use vxn_components::{
     AgentBody, ConfigChecks, ConfigError, RewardWeights, SceneSplit, Split, Task, TaskRules,
 };
@@ -58,6 +59,9 @@ pub struct Scenario {
     /// What `vxn-engine bench` measures.
     #[serde(default)]
     pub bench: BenchConfig,
+    /// What `vxn-engine train` trains and how; the command needs this table.
+    #[serde(default)]
+    pub train: Option<TrainingConfig>,
 }
 
 /// The `[run]` table: evaluation of fixed episode sets.
@@ -199,6 +203,9 @@ impl Scenario {
         }
         checks.nested("run", self.run.validate(self.render.as_ref()));
         checks.nested("bench", self.bench.validate());
+        if let Some(train) = &self.train {
+            checks.nested("train", train.validate());
+        }
         checks.finish()
     }
 
@@ -211,8 +218,13 @@ impl Scenario {
             .splits
             .iter()
             .any(|split| *split != Split::ValUnseen)
-            || !self.bench.tasks.is_empty();
-        let needs_val_unseen = self.run.splits.contains(&Split::ValUnseen);
+            || !self.bench.tasks.is_empty()
+            || self.train.is_some();
+        let needs_val_unseen = self.run.splits.contains(&Split::ValUnseen)
+            || self
+                .train
+                .as_ref()
+                .is_some_and(|train| train.evaluation_every > 0);
         [
             (needs_train, SceneSplit::Train),
             (needs_val_unseen, SceneSplit::ValUnseen),

@@ -2,14 +2,22 @@
 //! data, its episodes, a policy and researchers' plugins together into an initialised [`Engine`].
 
 use rayon::prelude::*;
-use vxn_components::{AgentBody, ConfigError, RewardWeights, Task, TaskRules};
-use vxn_systems::acoustics::{AudioPlugin, AudioSetupError, AudioWorld};
-use vxn_systems::episodes::{ActiveEpisode, EpisodeSource, EpisodesPlugin, spawn_slots};
+use vxn_agents::Policy;
+use vxn_components::{
+    AgentBody, ConfigError, EpisodeOutcome, EpisodeSlot, RewardWeights, StepReward, Task,
+    TaskRules,
+};
+use vxn_systems::acoustics::{AudioObservations, AudioPlugin, AudioSetupError, AudioWorld};
+use vxn_systems::episodes::{
+    ActiveEpisode, EpisodeSource, EpisodesPlugin, restart_slots, spawn_slots,
+};
 use vxn_systems::locomotion::{Locomotion, LocomotionMode, LocomotionPlugin, RapierLocomotion};
 use vxn_systems::metrics::{MetricsPlugin, MetricsSummary};
 use vxn_systems::navigation::NavigationPlugin;
 use vxn_systems::oracle::OraclePlugin;
-use vxn_systems::render::{ObservationRenderer, RenderError, RenderPlugin, RenderWorld};
+use vxn_systems::render::{
+    ObservationRenderer, RenderError, RenderPlugin, RenderWorld, VisualObservations,
+};
 use vxn_systems::reward::RewardPlugin;
 use vxn_systems::{Plugin, ScheduleError, SimulationApp, StepFailure, StepSet, StepTimings};
 
@@ -87,9 +95,15 @@ pub struct EngineBuilder<'a> {
     slots: u32,
     tasks: Vec<Task>,
     episodes: Option<EpisodeSource>,
-    policy: PolicyChoice,
+    policy: ActingPolicy,
     locomotion: LocomotionMode,
     plugins: Vec<PendingPlugin>,
+}
+
+/// The policy an engine is built with: one named by a [`PolicyChoice`], or one the caller built.
+enum ActingPolicy {
+    Choice(PolicyChoice),
+    Built(Box<dyn Policy>),
 }
 
 impl<'a> EngineBuilder<'a> {
@@ -122,7 +136,14 @@ impl<'a> EngineBuilder<'a> {
 
     /// The acting policy (default: `run.policy`).
     pub fn policy(mut self, policy: PolicyChoice) -> Self {
-        self.policy = policy;
+        self.policy = ActingPolicy::Choice(policy);
+        self
+    }
+
+    /// A policy the caller built (a trainer's sampling policy) instead of a [`PolicyChoice`];
+    /// checking that its models fit the scenario's sensors is the caller's part.
+    pub fn built_policy(mut self, policy: Box<dyn Policy>) -> Self {
+        self.policy = ActingPolicy::Built(policy);
         self
     }
 
@@ -155,9 +176,12 @@ impl<'a> EngineBuilder<'a> {
             render: scenario.render.as_ref(),
             audio: scenario.audio.as_ref(),
         };
-        let policy = self
-            .policy
-            .build(sensors, scenario.seed, self.slots as usize, &self.tasks)?;
+        let policy = match self.policy {
+            ActingPolicy::Choice(choice) => {
+                choice.build(sensors, scenario.seed, self.slots as usize, &self.tasks)?
+            }
+            ActingPolicy::Built(policy) => policy,
+        };
         let locomotion = match self.locomotion {
             LocomotionMode::Grid => Locomotion::Grid,
             LocomotionMode::Rapier => Locomotion::Rapier(
@@ -222,7 +246,7 @@ impl Engine {
             slots: scenario.run.parallel_episodes,
             tasks: Task::ALL.to_vec(),
             episodes: None,
-            policy: scenario.run.policy.clone(),
+            policy: ActingPolicy::Choice(scenario.run.policy.clone()),
             locomotion: scenario.run.locomotion,
             plugins: Vec::new(),
         }
@@ -268,5 +292,60 @@ impl Engine {
 
     pub fn clear_timings(&mut self) {
         self.app.world.resource_mut::<StepTimings>().clear();
+    }
+
+    /// Every slot's reward and episode outcome in the step just taken, in slot order.
+    pub fn slot_outcomes(&mut self) -> Vec<(StepReward, EpisodeOutcome)> {
+        let world = &mut self.app.world;
+        let mut slots: Vec<(u32, StepReward, EpisodeOutcome)> = world
+            .query::<(&EpisodeSlot, &StepReward, &EpisodeOutcome)>()
+            .iter(world)
+            .map(|(slot, reward, outcome)| (slot.0, *reward, outcome.clone()))
+            .collect();
+        slots.sort_unstable_by_key(|(slot, _, _)| *slot);
+        slots
+            .into_iter()
+            .map(|(_, reward, outcome)| (reward, outcome))
+            .collect()
+    }
+
+    /// Makes every slot start a new episode at the next step, drawing its episodes from streams
+    /// seeded with `seed` (see [`restart_slots`]).
+    pub fn restart_episodes(&mut self, seed: u64) {
+        restart_slots(&mut self.app.world, seed);
+    }
+
+    /// The observation buffers the Observe stage left (`None` for a sensor the scenario lacks):
+    /// RGB panoramas, depth panoramas and spectrograms, indexed by slot.
+    pub fn observation_buffers(&self) -> (Option<&[u8]>, Option<&[f32]>, Option<&[f32]>) {
+        let visual = self.app.world.get_resource::<VisualObservations>();
+        let audio = self.app.world.get_resource::<AudioObservations>();
+        (
+            visual.map(|visual| visual.panoramas.rgb()),
+            visual.map(|visual| visual.panoramas.depth()),
+            audio.map(|audio| &audio.spectrograms[..]),
+        )
+    }
+
+    /// Seconds spent rendering and hearing observations so far.
+    pub fn sensor_seconds(&self) -> (f64, f64) {
+        let world = &self.app.world;
+        (
+            world
+                .get_resource::<VisualObservations>()
+                .map_or(0.0, |visual| visual.seconds),
+            world
+                .get_resource::<AudioObservations>()
+                .map_or(0.0, |audio| audio.seconds),
+        )
+    }
+
+    /// Seconds the policy has spent acting so far.
+    pub fn policy_seconds(&self) -> f64 {
+        self.app
+            .world
+            .resource::<ActivePolicy>()
+            .policy_time
+            .as_secs_f64()
     }
 }

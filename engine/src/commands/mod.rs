@@ -6,6 +6,7 @@ mod bench;
 mod generate_dataset;
 mod render;
 mod run;
+mod train;
 
 use vxn_agents::PolicyKind;
 use vxn_components::{Split, Task};
@@ -23,6 +24,7 @@ pub use bench::{BenchReport, bench, measure};
 pub use generate_dataset::generate_dataset;
 pub use render::render;
 pub use run::{RunOverrides, RunReport, evaluate, run};
+pub use train::{UpdateRecord, train};
 
 /// An engine that has stepped once over `per_task` val_seen episodes of every task, one slot
 /// each (random policy): every slot's episode has started and been observed.

@@ -10,5 +10,5 @@ mod tests;
 
 pub use plugin::{EpisodeContext, EpisodeSystems, EpisodesPlugin, reset_ended_episodes};
 pub use prepared_episode::PreparedEpisode;
-pub use slot::{ActiveEpisode, SlotOrder, SlotRandom, spawn_slots};
+pub use slot::{ActiveEpisode, SlotOrder, SlotRandom, restart_slots, spawn_slots};
 pub use source::{EpisodeQueue, EpisodeSampler, EpisodeSource};

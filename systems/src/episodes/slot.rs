@@ -64,6 +64,26 @@ impl ActiveEpisode {
 #[derive(Component, Debug)]
 pub struct SlotRandom(pub Pcg64Mcg);
 
+impl SlotRandom {
+    /// Slot `slot`'s stream in a run seeded with `seed`.
+    pub fn new(seed: u64, slot: u32) -> Self {
+        let stream_seed = seed ^ (u64::from(slot) + 1).wrapping_mul(0xD1B5_4A32_D192_ED03);
+        Self(Pcg64Mcg::seed_from_u64(stream_seed))
+    }
+}
+
+/// Makes every slot idle with a fresh random stream drawn from `seed`, as if just spawned: the
+/// next step's Reset starts every slot's next episode from that stream. A training run does this
+/// at every checkpoint, so that a run resumed there continues exactly as one that was never
+/// stopped.
+pub fn restart_slots(world: &mut World, seed: u64) {
+    let mut slots = world.query::<(&EpisodeSlot, &mut ActiveEpisode, &mut SlotRandom)>();
+    for (slot, mut active, mut random) in slots.iter_mut(world) {
+        *active = ActiveEpisode::default();
+        *random = SlotRandom::new(seed, slot.0);
+    }
+}
+
 /// Slot entities sorted by slot number, for systems that must visit slots one by one in a fixed
 /// order (queues, sums, recordings). Slot entities never change, so the order is computed once.
 #[derive(Debug, Default)]
@@ -91,12 +111,11 @@ impl SlotOrder {
 /// step's Reset gives each its first episode.
 pub fn spawn_slots(world: &mut World, count: u32, seed: u64) {
     world.spawn_batch((0..count).map(|slot| {
-        let stream_seed = seed ^ (u64::from(slot) + 1).wrapping_mul(0xD1B5_4A32_D192_ED03);
         (
             (
                 EpisodeSlot(slot),
                 ActiveEpisode::default(),
-                SlotRandom(Pcg64Mcg::seed_from_u64(stream_seed)),
+                SlotRandom::new(seed, slot),
             ),
             (
                 AgentPose::default(),

@@ -1,0 +1,746 @@
+use candle_core::{Device, Tensor};
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+use vxn_components::{Action, OracleHint, Task, stream_seed};
+
+use super::adamw::{AdamW, AdamWConfig};
+use super::advantages::{StepEnd, generalized_advantages};
+use super::ppo_loss::{PpoLossConfig, PpoRows, entropy, log_probabilities, ppo_loss};
+use super::rollout::{RecordedStep, Rollout, Segment, SegmentBatch};
+use super::training_config::{Algorithm, TrainingConfig};
+use crate::inputs::{NO_PREVIOUS_ACTION, Target};
+use crate::model::{ModelState, NavigationModel};
+use crate::neural_policy::step_rows;
+use crate::{AgentError, AgentResult, OraclePolicy, PolicyBatch, SegmentInputs, SlotObservations};
+
+/// How one step ended for one slot, as the engine reports it after stepping.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SlotOutcome {
+    /// The step's reward.
+    pub reward: f32,
+    /// True when the slot's episode ended in this step.
+    pub ended: bool,
+}
+
+/// What one update measured, averaged over its minibatches (and learners, weighted by rows).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct UpdateStatistics {
+    pub policy_loss: f64,
+    pub value_loss: f64,
+    pub entropy: f64,
+    pub approximate_kl: f64,
+    pub clip_fraction: f64,
+    /// Cross-entropy against the oracle's actions (imitation only, else 0).
+    pub imitation_loss: f64,
+    /// Fraction of steps where the executed action was the oracle's (imitation only).
+    pub oracle_agreement: f64,
+    /// The global gradient norm before clipping.
+    pub gradient_norm: f64,
+    pub learning_rate: f64,
+    /// The fraction of steps that executed the oracle's action (imitation's β).
+    pub teacher_forcing: f64,
+    /// The largest difference between the rollout's log-probabilities and values and the
+    /// update's first forward pass (before any parameter changed): 0 up to rounding.
+    pub replay_error: f64,
+}
+
+/// One network being trained, with its optimiser, the slots it acts for (every slot of the
+/// tasks it serves), their episode memory and its rollout.
+pub struct Learner {
+    model: NavigationModel,
+    optimizer: AdamW,
+    /// The slot of each row.
+    slots: Vec<usize>,
+    state: ModelState,
+    /// Every slot's last executed action (indexed by slot, as the step path reads it).
+    previous_actions: Vec<u32>,
+    /// Per row: the current episode's task, target and history entries so far.
+    tasks: Vec<Task>,
+    targets: Vec<Option<Target>>,
+    history: Vec<Vec<f32>>,
+    rollout: Rollout,
+    /// Per row: the value of the observation after the rollout's last step.
+    next_values: Vec<f32>,
+}
+
+impl Learner {
+    /// The network.
+    pub fn model(&self) -> &NavigationModel {
+        &self.model
+    }
+
+    /// The optimiser, whose state a checkpoint saves.
+    pub fn optimizer(&self) -> &AdamW {
+        &self.optimizer
+    }
+
+    /// The optimiser, to load a checkpoint's state into.
+    pub fn optimizer_mut(&mut self) -> &mut AdamW {
+        &mut self.optimizer
+    }
+
+    /// The slots this learner acts for.
+    pub fn slots(&self) -> &[usize] {
+        &self.slots
+    }
+
+    fn width(&self) -> usize {
+        match self.model.config() {
+            crate::ModelConfig::Vienna(config) => config.perception.hidden_size,
+            crate::ModelConfig::Seq2Seq(config) => 3 * config.perception.hidden_size,
+        }
+    }
+
+    /// Forgets every episode (at a restart of all slots' episodes).
+    fn restart(&mut self) {
+        let total_slots = self.previous_actions.len();
+        self.state = self.model.new_state(total_slots);
+        self.previous_actions = vec![NO_PREVIOUS_ACTION; total_slots];
+        self.targets = vec![None; self.slots.len()];
+        self.history = vec![Vec::new(); self.slots.len()];
+        self.rollout.clear(self.slots.len());
+    }
+}
+
+/// MDPPO (or imitation of the oracle) over every slot: samples actions for the slots, records
+/// rollouts, and updates each learner (one multitask model, or one model per task) from its
+/// own slots' experience. Every random draw comes from a stream named by the run's seed, the
+/// update and the step, so a run resumed from a checkpoint draws what an uninterrupted one does.
+pub struct Trainer {
+    config: TrainingConfig,
+    learners: Vec<Learner>,
+    seed: u64,
+    /// Updates completed.
+    updates_done: u64,
+    oracle: OraclePolicy,
+    device: Device,
+}
+
+impl Trainer {
+    /// A trainer of `models` (one serving every task of `slot_tasks`, or one per task) for
+    /// slots whose tasks are `slot_tasks` (fixed: the training stream gives slot `s` the task
+    /// `s mod tasks`).
+    pub fn new(
+        config: TrainingConfig,
+        models: Vec<NavigationModel>,
+        slot_tasks: &[Task],
+        seed: u64,
+    ) -> AgentResult<Self> {
+        let device = models
+            .first()
+            .map(|model| model.device().clone())
+            .ok_or_else(|| AgentError::Config("a trainer needs at least one model".into()))?;
+        let mut learners = Vec::with_capacity(models.len());
+        for model in models {
+            let slots: Vec<usize> = (0..slot_tasks.len())
+                .filter(|&slot| model.tasks().contains(&slot_tasks[slot]))
+                .collect();
+            if slots.is_empty() {
+                return Err(AgentError::Config(format!(
+                    "a model serving {:?} has no slots to learn from",
+                    model.tasks()
+                )));
+            }
+            let optimizer = AdamW::new(
+                model.trainable_variables(),
+                AdamWConfig {
+                    learning_rate: config.learning_rate,
+                    epsilon: config.adam_epsilon,
+                    weight_decay: config.weight_decay,
+                    ..AdamWConfig::default()
+                },
+            )?;
+            let mut learner = Learner {
+                state: model.new_state(slot_tasks.len()),
+                previous_actions: Vec::new(),
+                tasks: slots.iter().map(|&slot| slot_tasks[slot]).collect(),
+                targets: Vec::new(),
+                history: Vec::new(),
+                rollout: Rollout::default(),
+                next_values: vec![0.0; slots.len()],
+                slots,
+                optimizer,
+                model,
+            };
+            learner.previous_actions = vec![NO_PREVIOUS_ACTION; slot_tasks.len()];
+            learner.restart();
+            learners.push(learner);
+        }
+        if let Some(slot) =
+            (0..slot_tasks.len()).find(|slot| !learners.iter().any(|l| l.slots.contains(slot)))
+        {
+            return Err(AgentError::Config(format!(
+                "no model serves slot {slot}'s {} episodes",
+                slot_tasks[slot].name()
+            )));
+        }
+        Ok(Self {
+            config,
+            learners,
+            seed,
+            updates_done: 0,
+            oracle: OraclePolicy::default(),
+            device,
+        })
+    }
+
+    /// The learners, one per model.
+    pub fn learners(&self) -> &[Learner] {
+        &self.learners
+    }
+
+    /// The learners, to load checkpoint state into.
+    pub fn learners_mut(&mut self) -> &mut [Learner] {
+        &mut self.learners
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &TrainingConfig {
+        &self.config
+    }
+
+    /// Updates completed so far.
+    pub fn updates_done(&self) -> u64 {
+        self.updates_done
+    }
+
+    /// Continues counting from `updates` completed updates (after loading a checkpoint).
+    pub fn set_updates_done(&mut self, updates: u64) {
+        self.updates_done = updates;
+    }
+
+    /// Whether the oracle's hints are needed (imitation).
+    pub fn needs_oracle_hints(&self) -> bool {
+        self.config.algorithm == Algorithm::Imitation
+    }
+
+    /// Steps recorded in the current rollout.
+    pub fn rollout_length(&self) -> usize {
+        self.learners[0].rollout.steps.len()
+    }
+
+    /// The fraction of steps executing the oracle's action at the current update (β, linear
+    /// from `teacher_forcing` to 0 over the run; 0 for MDPPO).
+    pub fn teacher_forcing(&self) -> f64 {
+        match self.config.algorithm {
+            Algorithm::Mdppo => 0.0,
+            Algorithm::Imitation => {
+                let progress = self.updates_done as f64 / self.config.updates as f64;
+                self.config.teacher_forcing * (1.0 - progress).max(0.0)
+            }
+        }
+    }
+
+    /// Forgets every slot's episode: the engine restarts all episodes (at the start of a run
+    /// and after every checkpoint).
+    pub fn restart(&mut self) {
+        for learner in &mut self.learners {
+            learner.restart();
+        }
+    }
+
+    /// Samples every active slot's action and records the step. Slots are either all idle (the
+    /// step that starts the first episodes) or all active.
+    pub fn act(
+        &mut self,
+        batch: &PolicyBatch,
+        observations: &SlotObservations,
+        actions: &mut [Action],
+    ) -> AgentResult<()> {
+        let active = batch.active.iter().filter(|&&active| active).count();
+        if active == 0 {
+            return Ok(());
+        }
+        if active != batch.active.len() {
+            return Err(AgentError::Input(format!(
+                "{active} of {} slots are active; training needs every slot running",
+                batch.active.len()
+            )));
+        }
+        let step = self.rollout_length() as u64;
+        let mut random = Pcg64Mcg::seed_from_u64(stream_seed(
+            self.seed,
+            "training-actions",
+            (self.updates_done << 20) | step,
+        ));
+        let teacher_forcing = self.teacher_forcing();
+        let imitation = self.config.algorithm == Algorithm::Imitation;
+        for learner in &mut self.learners {
+            let rows = learner.slots.clone();
+            for (row, &slot) in rows.iter().enumerate() {
+                if batch.tasks[slot] != learner.tasks[row] {
+                    return Err(AgentError::Input(format!(
+                        "slot {slot} runs a {} episode; its learner serves {} slots",
+                        batch.tasks[slot].name(),
+                        learner.tasks[row].name()
+                    )));
+                }
+            }
+            let output = step_rows(
+                &learner.model,
+                &mut learner.state,
+                &rows,
+                batch,
+                observations,
+                &learner.previous_actions,
+            )?;
+            let logits = output.logits.to_vec2::<f32>()?;
+            let values = output.values.to_vec1::<f32>()?;
+            let entries = output.history_entries.to_vec2::<f32>()?;
+            let mut recorded = RecordedStep {
+                starts: rows.iter().map(|&slot| batch.episode_starts[slot]).collect(),
+                previous_actions: rows
+                    .iter()
+                    .map(|&slot| {
+                        if batch.episode_starts[slot] {
+                            NO_PREVIOUS_ACTION
+                        } else {
+                            learner.previous_actions[slot]
+                        }
+                    })
+                    .collect(),
+                values,
+                ..RecordedStep::default()
+            };
+            copy_observations(learner, observations, &rows, &mut recorded);
+            let first_step = learner.rollout.steps.is_empty();
+            for (row, &slot) in rows.iter().enumerate() {
+                let sampled = sample(&logits[row], random.random::<f64>());
+                let oracle_action = if imitation {
+                    let hints = batch.oracle_hints.ok_or_else(|| {
+                        AgentError::Input("imitation needs the oracle's hints".into())
+                    })?;
+                    u32::from(self.oracle.choose(&hints[slot]).0)
+                } else {
+                    0
+                };
+                let forced = imitation && random.random::<f64>() < teacher_forcing;
+                let executed = if forced { oracle_action } else { sampled };
+                recorded.actions.push(executed);
+                recorded.log_probs.push(log_softmax_at(&logits[row], executed));
+                if imitation {
+                    recorded.oracle_actions.push(oracle_action);
+                }
+                actions[slot] = Action(executed as u8);
+                learner.previous_actions[slot] = executed;
+                if batch.episode_starts[slot] {
+                    learner.history[row].clear();
+                    learner.targets[row] = Some(observations.targets[slot].clone());
+                }
+                let target = learner.targets[row].clone().ok_or_else(|| {
+                    AgentError::Input(format!("slot {slot} continues an episode it never began"))
+                })?;
+                if first_step && !batch.episode_starts[slot] {
+                    learner.rollout.earlier[row] = Some(learner.history[row].clone());
+                }
+                if first_step || batch.episode_starts[slot] {
+                    let step_index = learner.rollout.steps.len();
+                    learner.rollout.episode_starts[row].push((
+                        step_index,
+                        learner.tasks[row],
+                        target,
+                    ));
+                }
+                learner.history[row].extend_from_slice(&entries[row]);
+            }
+            learner.rollout.steps.push(recorded);
+        }
+        Ok(())
+    }
+
+    /// Records the engine's report of the step just taken (indexed by slot): rewards and
+    /// episode ends. An end after STOP is a true end; any other end is the step limit's
+    /// truncation, bootstrapped from the value of the last state seen.
+    pub fn record_outcomes(&mut self, outcomes: &[SlotOutcome]) -> AgentResult<()> {
+        for learner in &mut self.learners {
+            let step = learner.rollout.steps.last_mut().ok_or_else(|| {
+                AgentError::Input("outcomes reported before any step was recorded".into())
+            })?;
+            if !step.rewards.is_empty() {
+                return Err(AgentError::Input(
+                    "outcomes reported twice for one step".into(),
+                ));
+            }
+            for (row, &slot) in learner.slots.iter().enumerate() {
+                let outcome = outcomes.get(slot).ok_or_else(|| {
+                    AgentError::Input(format!("no outcome for slot {slot}"))
+                })?;
+                step.rewards.push(outcome.reward);
+                step.ends.push(if !outcome.ended {
+                    StepEnd::Continues
+                } else if step.actions[row] == u32::from(Action::STOP.0) {
+                    StepEnd::Terminal
+                } else {
+                    StepEnd::Truncated {
+                        bootstrap_value: step.values[row],
+                    }
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// The value of every continuing slot's current observation (the one after the rollout's
+    /// last step), computed on a copy of the memory so the next rollout starts from the same
+    /// state; the update bootstraps GAE from it.
+    pub fn bootstrap(&mut self, observations: &SlotObservations) -> AgentResult<()> {
+        for learner in &mut self.learners {
+            let last = learner.rollout.steps.last().ok_or_else(|| {
+                AgentError::Input("bootstrap asked for before any step was recorded".into())
+            })?;
+            let rows: Vec<usize> = (0..learner.slots.len())
+                .filter(|&row| last.ends.get(row) == Some(&StepEnd::Continues))
+                .collect();
+            learner.next_values = vec![0.0; learner.slots.len()];
+            if rows.is_empty() {
+                continue;
+            }
+            let total_slots = learner.previous_actions.len();
+            let slots: Vec<usize> = rows.iter().map(|&row| learner.slots[row]).collect();
+            let mut tasks = vec![Task::ImageGoal; total_slots];
+            let mut active = vec![false; total_slots];
+            for (&row, &slot) in rows.iter().zip(&slots) {
+                tasks[slot] = learner.tasks[row];
+                active[slot] = true;
+            }
+            let starts = vec![false; total_slots];
+            let batch = PolicyBatch {
+                tasks: &tasks,
+                episode_starts: &starts,
+                active: &active,
+                oracle_hints: None,
+            };
+            let mut state = learner.state.clone();
+            let output = step_rows(
+                &learner.model,
+                &mut state,
+                &slots,
+                &batch,
+                observations,
+                &learner.previous_actions,
+            )?;
+            for (&row, value) in rows.iter().zip(output.values.to_vec1::<f32>()?) {
+                learner.next_values[row] = value;
+            }
+        }
+        Ok(())
+    }
+
+    /// One update of every learner from its rollout (complete, its outcomes recorded and
+    /// bootstrapped), then an empty rollout continuing the same episodes.
+    pub fn update(&mut self) -> AgentResult<UpdateStatistics> {
+        let learning_rate = if self.config.linear_learning_rate_decay {
+            self.config.learning_rate
+                * (1.0 - self.updates_done as f64 / self.config.updates as f64).max(0.0)
+        } else {
+            self.config.learning_rate
+        };
+        let teacher_forcing = self.teacher_forcing();
+        let mut total = UpdateStatistics::default();
+        let mut weight_sum = 0.0;
+        let mut replay_error: f64 = 0.0;
+        for (index, learner) in self.learners.iter_mut().enumerate() {
+            learner.optimizer.set_learning_rate(learning_rate);
+            let mut random = Pcg64Mcg::seed_from_u64(stream_seed(
+                self.seed,
+                "training-minibatches",
+                (self.updates_done << 8) | index as u64,
+            ));
+            let statistics = update_learner(learner, &self.config, &mut random, &self.device)?;
+            let weight = learner.slots.len() as f64;
+            weight_sum += weight;
+            accumulate(&mut total, &statistics, weight);
+            replay_error = replay_error.max(statistics.replay_error);
+            let rows = learner.slots.len();
+            learner.rollout.clear(rows);
+        }
+        scale(&mut total, 1.0 / weight_sum);
+        total.replay_error = replay_error;
+        total.learning_rate = learning_rate;
+        total.teacher_forcing = teacher_forcing;
+        self.updates_done += 1;
+        Ok(total)
+    }
+}
+
+/// One learner's update: GAE over its rollout, then `epochs` passes of `minibatches`
+/// minibatches, each a set of whole rows (slots) so that an episode's steps stay together.
+fn update_learner(
+    learner: &mut Learner,
+    config: &TrainingConfig,
+    random: &mut Pcg64Mcg,
+    device: &Device,
+) -> AgentResult<UpdateStatistics> {
+    let rollout = &learner.rollout;
+    let rows = learner.slots.len();
+    if rollout.steps.is_empty() || rollout.steps.iter().any(|step| step.rewards.len() != rows) {
+        return Err(AgentError::Input(
+            "an update needs a rollout whose every step has its outcomes".into(),
+        ));
+    }
+    let (advantages, returns) = row_advantages(rollout, &learner.next_values, config)?;
+    let segments = rollout.segments();
+    let width = learner.width();
+    let layout = *learner.model.observation_layout();
+    let instruction_tokens = learner
+        .model
+        .config()
+        .perception()
+        .language
+        .instruction_tokens;
+    let loss_config = PpoLossConfig {
+        clip: config.clip,
+        value_coefficient: config.value_coefficient,
+        entropy_coefficient: config.entropy_coefficient,
+        clip_value_loss: config.clip_value_loss,
+    };
+    let mut order: Vec<usize> = (0..rows).collect();
+    let per_minibatch = rows.div_ceil(config.minibatches.min(rows));
+    let mut total = UpdateStatistics::default();
+    let mut replay_error: f64 = 0.0;
+    let mut minibatches = 0.0;
+    for epoch in 0..config.epochs {
+        shuffle(&mut order, random);
+        for (index, chunk) in order.chunks(per_minibatch).enumerate() {
+            let mut chosen_rows = vec![false; rows];
+            for &row in chunk {
+                chosen_rows[row] = true;
+            }
+            let chosen: Vec<&Segment> = segments
+                .iter()
+                .filter(|segment| chosen_rows[segment.row])
+                .collect();
+            let batch =
+                SegmentBatch::gather(rollout, &chosen, &layout, width, instruction_tokens, device)?;
+            let output = learner.model.forward_segments(&SegmentInputs {
+                steps: crate::EpisodeInputs {
+                    tasks: &batch.tasks,
+                    observations: &batch.observations,
+                    previous_actions: &batch.previous_actions,
+                    targets: &batch.targets,
+                },
+                earlier: &batch.earlier,
+            })?;
+            let logits = output
+                .logits
+                .flatten_to(1)?
+                .index_select(&batch.valid_rows, 0)?;
+            let values = output
+                .values
+                .flatten_all()?
+                .index_select(&batch.valid_rows, 0)?;
+            let column = |pick: &dyn Fn(usize, usize) -> f32| -> AgentResult<Tensor> {
+                let values: Vec<f32> = batch
+                    .positions
+                    .iter()
+                    .map(|&(step, row)| pick(step, row))
+                    .collect();
+                Ok(Tensor::new(values.as_slice(), device)?)
+            };
+            let actions: Vec<u32> = batch
+                .positions
+                .iter()
+                .map(|&(step, row)| rollout.steps[step].actions[row])
+                .collect();
+            let actions = Tensor::new(actions.as_slice(), device)?;
+            let old_log_probs = column(&|step, row| rollout.steps[step].log_probs[row])?;
+            let old_values = column(&|step, row| rollout.steps[step].values[row])?;
+            let advantage = column(&|step, row| advantages[step][row])?;
+            let returned = column(&|step, row| returns[step][row])?;
+            let mut statistics = UpdateStatistics::default();
+            if epoch == 0 && index == 0 {
+                let replayed = log_probabilities(&logits, &actions)?;
+                replay_error = f64::from(
+                    largest_difference(&replayed, &old_log_probs)?
+                        .max(largest_difference(&values, &old_values)?),
+                );
+            }
+            let loss = match config.algorithm {
+                Algorithm::Mdppo => {
+                    let loss = ppo_loss(
+                        &PpoRows {
+                            logits: &logits,
+                            values: &values,
+                            actions: &actions,
+                            old_log_probs: &old_log_probs,
+                            old_values: &old_values,
+                            advantages: &advantage,
+                            returns: &returned,
+                        },
+                        &loss_config,
+                    )?;
+                    statistics.policy_loss = f64::from(loss.policy_loss);
+                    statistics.value_loss = f64::from(loss.value_loss);
+                    statistics.entropy = f64::from(loss.entropy);
+                    statistics.approximate_kl = f64::from(loss.approximate_kl);
+                    statistics.clip_fraction = f64::from(loss.clip_fraction);
+                    loss.total
+                }
+                Algorithm::Imitation => {
+                    let labels: Vec<u32> = batch
+                        .positions
+                        .iter()
+                        .map(|&(step, row)| rollout.steps[step].oracle_actions[row])
+                        .collect();
+                    let labels = Tensor::new(labels.as_slice(), device)?;
+                    let imitation = candle_nn::loss::cross_entropy(&logits, &labels)?;
+                    let value_loss = ((&values - &returned)?.sqr()?.mean_all()? * 0.5)?;
+                    let agreement = logits
+                        .argmax(1)?
+                        .eq(&labels)?
+                        .to_dtype(candle_core::DType::F32)?
+                        .mean_all()?;
+                    statistics.imitation_loss = f64::from(imitation.to_scalar::<f32>()?);
+                    statistics.value_loss = f64::from(value_loss.to_scalar::<f32>()?);
+                    statistics.entropy =
+                        f64::from(entropy(&logits)?.mean_all()?.to_scalar::<f32>()?);
+                    statistics.oracle_agreement = f64::from(agreement.to_scalar::<f32>()?);
+                    (imitation + (value_loss * config.value_coefficient)?)?
+                }
+            };
+            let gradients = loss.backward()?;
+            statistics.gradient_norm = learner
+                .optimizer
+                .step(&gradients, Some(config.max_gradient_norm))?;
+            accumulate(&mut total, &statistics, 1.0);
+            minibatches += 1.0;
+        }
+    }
+    scale(&mut total, 1.0 / minibatches);
+    total.replay_error = replay_error;
+    Ok(total)
+}
+
+/// GAE of every row of `rollout`, bootstrapped from `next_values` at its end, as
+/// `[step][row]` advantages (normalised over the rollout when configured) and returns.
+fn row_advantages(
+    rollout: &Rollout,
+    next_values: &[f32],
+    config: &TrainingConfig,
+) -> AgentResult<(Vec<Vec<f32>>, Vec<Vec<f32>>)> {
+    let steps = rollout.steps.len();
+    let rows = next_values.len();
+    let mut advantages = vec![vec![0.0f32; rows]; steps];
+    let mut returns = vec![vec![0.0f32; rows]; steps];
+    for (row, &next_value) in next_values.iter().enumerate() {
+        let rewards: Vec<f32> = rollout.steps.iter().map(|step| step.rewards[row]).collect();
+        let values: Vec<f32> = rollout.steps.iter().map(|step| step.values[row]).collect();
+        let ends: Vec<StepEnd> = rollout.steps.iter().map(|step| step.ends[row]).collect();
+        let (row_advantages, row_returns) = generalized_advantages(
+            &rewards,
+            &values,
+            &ends,
+            next_value,
+            config.discount as f32,
+            config.gae_lambda as f32,
+        )?;
+        for step in 0..steps {
+            advantages[step][row] = row_advantages[step];
+            returns[step][row] = row_returns[step];
+        }
+    }
+    if config.normalize_advantages {
+        let count = (steps * rows) as f64;
+        let mean = advantages.iter().flatten().map(|&a| f64::from(a)).sum::<f64>() / count;
+        let variance = advantages
+            .iter()
+            .flatten()
+            .map(|&a| (f64::from(a) - mean).powi(2))
+            .sum::<f64>()
+            / count;
+        let deviation = variance.sqrt() + 1e-8;
+        for value in advantages.iter_mut().flatten() {
+            *value = ((f64::from(*value) - mean) / deviation) as f32;
+        }
+    }
+    Ok((advantages, returns))
+}
+
+/// Copies the rows' observations of the modalities the learner's model reads into `recorded`.
+fn copy_observations(
+    learner: &Learner,
+    observations: &SlotObservations,
+    rows: &[usize],
+    recorded: &mut RecordedStep,
+) {
+    let layout = learner.model.observation_layout();
+    let modalities = learner.model.config().perception().modalities;
+    fn gather<T: Copy>(buffer: Option<&[T]>, per_row: usize, rows: &[usize], output: &mut Vec<T>) {
+        if let Some(buffer) = buffer {
+            for &slot in rows {
+                output.extend_from_slice(&buffer[slot * per_row..(slot + 1) * per_row]);
+            }
+        }
+    }
+    if modalities.rgb {
+        gather(observations.rgb, layout.rgb_values(), rows, &mut recorded.rgb);
+    }
+    if modalities.depth {
+        gather(observations.depth, layout.depth_values(), rows, &mut recorded.depth);
+    }
+    if modalities.audio {
+        gather(observations.audio, layout.audio_values(), rows, &mut recorded.audio);
+    }
+}
+
+/// The action drawn from `softmax(logits)` by the uniform draw `uniform` in `[0, 1)`.
+fn sample(logits: &[f32], uniform: f64) -> u32 {
+    let largest = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    let weights: Vec<f64> = logits
+        .iter()
+        .map(|&logit| f64::from(logit - largest).exp())
+        .collect();
+    let total: f64 = weights.iter().sum();
+    let mut cumulative = 0.0;
+    for (action, weight) in weights.iter().enumerate() {
+        cumulative += weight / total;
+        if uniform < cumulative {
+            return action as u32;
+        }
+    }
+    (weights.len() - 1) as u32
+}
+
+/// `log softmax(logits)[action]`.
+fn log_softmax_at(logits: &[f32], action: u32) -> f32 {
+    let largest = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    let total: f32 = logits.iter().map(|&logit| (logit - largest).exp()).sum();
+    logits[action as usize] - largest - total.ln()
+}
+
+/// A Fisher–Yates shuffle from `random`.
+fn shuffle(values: &mut [usize], random: &mut Pcg64Mcg) {
+    for index in (1..values.len()).rev() {
+        let other = random.random_range(0..=index);
+        values.swap(index, other);
+    }
+}
+
+/// The largest absolute difference between two vectors.
+fn largest_difference(a: &Tensor, b: &Tensor) -> AgentResult<f32> {
+    Ok((a - b)?.abs()?.max_all()?.to_scalar::<f32>()?)
+}
+
+/// Adds `weight ×` every averaged field of `statistics` to `total`.
+fn accumulate(total: &mut UpdateStatistics, statistics: &UpdateStatistics, weight: f64) {
+    total.policy_loss += weight * statistics.policy_loss;
+    total.value_loss += weight * statistics.value_loss;
+    total.entropy += weight * statistics.entropy;
+    total.approximate_kl += weight * statistics.approximate_kl;
+    total.clip_fraction += weight * statistics.clip_fraction;
+    total.imitation_loss += weight * statistics.imitation_loss;
+    total.oracle_agreement += weight * statistics.oracle_agreement;
+    total.gradient_norm += weight * statistics.gradient_norm;
+}
+
+/// Multiplies every averaged field by `factor`.
+fn scale(total: &mut UpdateStatistics, factor: f64) {
+    let copy = *total;
+    *total = UpdateStatistics {
+        learning_rate: copy.learning_rate,
+        teacher_forcing: copy.teacher_forcing,
+        replay_error: copy.replay_error,
+        ..UpdateStatistics::default()
+    };
+    accumulate(total, &copy, factor);
+}

@@ -1,0 +1,278 @@
+use std::fmt;
+use std::path::PathBuf;
+use std::str::FromStr;
+
+use serde::{Deserialize, Serialize};
+use vxn_components::{ConfigChecks, ConfigError, Task};
+
+use crate::architecture::{Architecture, Preset};
+use crate::{AgentError, ModelConfig};
+
+/// How the network learns: MDPPO (PPO over every task's slots, the paper's training) or
+/// imitation of the oracle with a DAgger-style schedule (VLN-CE's).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Algorithm {
+    Mdppo,
+    Imitation,
+}
+
+/// The network a run trains, written `ARCHITECTURE:PRESET` (`vienna:cpu-small`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(try_from = "String", into = "String")]
+pub struct TrainedModel {
+    pub architecture: Architecture,
+    pub preset: Preset,
+}
+
+impl TrainedModel {
+    /// The network's settings.
+    pub fn config(&self) -> ModelConfig {
+        ModelConfig::preset(self.architecture, self.preset)
+    }
+}
+
+impl FromStr for TrainedModel {
+    type Err = AgentError;
+
+    fn from_str(text: &str) -> Result<Self, AgentError> {
+        let (architecture, preset) = text.split_once(':').ok_or_else(|| {
+            AgentError::Config(format!(
+                "expected ARCHITECTURE:PRESET such as \"vienna:cpu-small\", found {text:?}"
+            ))
+        })?;
+        Ok(Self {
+            architecture: architecture.parse()?,
+            preset: preset.parse()?,
+        })
+    }
+}
+
+impl TryFrom<String> for TrainedModel {
+    type Error = String;
+
+    fn try_from(text: String) -> Result<Self, String> {
+        text.parse().map_err(|error: AgentError| error.to_string())
+    }
+}
+
+impl From<TrainedModel> for String {
+    fn from(model: TrainedModel) -> String {
+        model.to_string()
+    }
+}
+
+impl fmt::Display for TrainedModel {
+    fn fmt(&self, formatter: &mut fmt::Formatter) -> fmt::Result {
+        write!(formatter, "{}:{}", self.architecture, self.preset)
+    }
+}
+
+/// Where a run's weights start: `checkpoint:PATH` (a saved model, for example one trained by
+/// imitation to be fine-tuned by MDPPO). With several single-task models, PATH is a
+/// comma-separated list, one checkpoint per task.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(try_from = "String", into = "String")]
+pub struct InitialWeights {
+    pub checkpoints: Vec<PathBuf>,
+}
+
+impl TryFrom<String> for InitialWeights {
+    type Error = String;
+
+    fn try_from(text: String) -> Result<Self, String> {
+        let paths = text.strip_prefix("checkpoint:").ok_or_else(|| {
+            format!("expected \"checkpoint:PATH[,PATH...]\", found {text:?}")
+        })?;
+        let checkpoints: Vec<PathBuf> = paths
+            .split(',')
+            .filter(|path| !path.is_empty())
+            .map(PathBuf::from)
+            .collect();
+        if checkpoints.is_empty() {
+            return Err(format!("expected a path after \"checkpoint:\", found {text:?}"));
+        }
+        Ok(Self { checkpoints })
+    }
+}
+
+impl From<InitialWeights> for String {
+    fn from(weights: InitialWeights) -> String {
+        let paths: Vec<String> = weights
+            .checkpoints
+            .iter()
+            .map(|path| path.display().to_string())
+            .collect();
+        format!("checkpoint:{}", paths.join(","))
+    }
+}
+
+/// A scenario's `[train]` table: what is trained, for how long, and every PPO and imitation
+/// setting, with the paper's and the authors' released values as defaults.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrainingConfig {
+    pub algorithm: Algorithm,
+    pub model: TrainedModel,
+    /// One model for every task (true) or one single-task model per task.
+    pub multitask: bool,
+    /// Start from saved weights instead of the seed's initialisation.
+    pub init: Option<InitialWeights>,
+    /// The tasks trained, each on the same share of the slots (slot `s` runs task
+    /// `tasks[s mod tasks]`, as the paper's four copies of the environment per worker).
+    pub tasks: Vec<Task>,
+    /// Episode slots stepped at once; a multiple of the number of tasks.
+    pub parallel_episodes: u32,
+    /// Updates to run; each follows one rollout of `rollout_steps` steps of every slot.
+    pub updates: u64,
+    pub rollout_steps: usize,
+    /// Passes over each rollout.
+    pub epochs: usize,
+    /// Minibatches per epoch, split by slot so that an episode's steps stay together.
+    pub minibatches: usize,
+    pub discount: f64,
+    /// GAE's λ.
+    pub gae_lambda: f64,
+    /// PPO's ratio clip, also the clip of the value loss.
+    pub clip: f64,
+    pub clip_value_loss: bool,
+    pub value_coefficient: f64,
+    pub entropy_coefficient: f64,
+    /// Advantages normalised to mean 0 and deviation 1 over each rollout.
+    pub normalize_advantages: bool,
+    pub learning_rate: f64,
+    /// Decays the learning rate linearly to 0 over the updates.
+    pub linear_learning_rate_decay: bool,
+    pub adam_epsilon: f64,
+    pub weight_decay: f64,
+    /// The global gradient norm is clipped to this.
+    pub max_gradient_norm: f64,
+    /// Imitation: the fraction of steps where the oracle's action is executed at the first
+    /// update (β₀), decaying linearly to 0 at the last.
+    pub teacher_forcing: f64,
+    /// Updates between checkpoints (each also starts every slot's next episode afresh, so that
+    /// a resumed run continues exactly).
+    pub checkpoint_every: u64,
+    /// Updates between greedy evaluations on val_unseen (0: never); the best mean SR is kept
+    /// as the `best` checkpoint.
+    pub evaluation_every: u64,
+    /// Validation episodes per task in each evaluation.
+    pub evaluation_episodes: u32,
+}
+
+impl Default for TrainingConfig {
+    fn default() -> Self {
+        Self {
+            algorithm: Algorithm::Mdppo,
+            model: TrainedModel {
+                architecture: Architecture::Vienna,
+                preset: Preset::CpuSmall,
+            },
+            multitask: true,
+            init: None,
+            tasks: Task::ALL.to_vec(),
+            parallel_episodes: 16,
+            updates: 100,
+            rollout_steps: 128,
+            epochs: 2,
+            minibatches: 4,
+            discount: 0.99,
+            gae_lambda: 0.95,
+            clip: 0.2,
+            clip_value_loss: true,
+            value_coefficient: 0.5,
+            entropy_coefficient: 0.01,
+            normalize_advantages: true,
+            learning_rate: 2.5e-4,
+            linear_learning_rate_decay: false,
+            adam_epsilon: 1e-5,
+            weight_decay: 0.01,
+            max_gradient_norm: 0.2,
+            teacher_forcing: 1.0,
+            checkpoint_every: 10,
+            evaluation_every: 10,
+            evaluation_episodes: 25,
+        }
+    }
+}
+
+impl TrainingConfig {
+    /// Checks value ranges; keys are relative to the `[train]` table.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let mut checks = ConfigChecks::default();
+        checks.require("tasks", !self.tasks.is_empty(), "at least one task");
+        checks.distinct("tasks", &self.tasks);
+        checks.count(
+            "parallel_episodes",
+            u64::from(self.parallel_episodes),
+            1,
+            1 << 20,
+        );
+        if !self.tasks.is_empty() && self.parallel_episodes as usize % self.tasks.len() != 0 {
+            checks.fail(
+                "parallel_episodes",
+                format!(
+                    "expected a multiple of the {} tasks, so that every task gets the same \
+                     share of the slots, found {}",
+                    self.tasks.len(),
+                    self.parallel_episodes
+                ),
+            );
+        }
+        checks.count("updates", self.updates, 1, 1 << 40);
+        checks.count("rollout_steps", self.rollout_steps as u64, 1, 1 << 16);
+        checks.count("epochs", self.epochs as u64, 1, 1000);
+        checks.count("minibatches", self.minibatches as u64, 1, 1 << 16);
+        checks.number("discount", self.discount, 0.0, 1.0);
+        checks.number("gae_lambda", self.gae_lambda, 0.0, 1.0);
+        checks.number("clip", self.clip, 1e-6, 10.0);
+        checks.number("value_coefficient", self.value_coefficient, 0.0, 1e6);
+        checks.number("entropy_coefficient", self.entropy_coefficient, 0.0, 1e6);
+        checks.number("learning_rate", self.learning_rate, 1e-12, 10.0);
+        checks.number("adam_epsilon", self.adam_epsilon, 1e-12, 1.0);
+        checks.number("weight_decay", self.weight_decay, 0.0, 10.0);
+        checks.positive("max_gradient_norm", self.max_gradient_norm);
+        checks.number("teacher_forcing", self.teacher_forcing, 0.0, 1.0);
+        checks.count("checkpoint_every", self.checkpoint_every, 1, 1 << 40);
+        checks.count("evaluation_episodes", u64::from(self.evaluation_episodes), 1, 1 << 20);
+        checks.finish()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn model_and_init_strings_round_trip_and_bad_ones_say_what_is_expected() {
+        let model: TrainedModel = "seq2seq:cpu-small".parse().unwrap();
+        assert_eq!(model.to_string(), "seq2seq:cpu-small");
+        assert!(
+            "vienna"
+                .parse::<TrainedModel>()
+                .unwrap_err()
+                .to_string()
+                .contains("ARCHITECTURE:PRESET")
+        );
+        let init = InitialWeights::try_from("checkpoint:a.safetensors,b.safetensors".to_string())
+            .unwrap();
+        assert_eq!(init.checkpoints.len(), 2);
+        assert_eq!(
+            String::from(init),
+            "checkpoint:a.safetensors,b.safetensors"
+        );
+        assert!(InitialWeights::try_from("a.safetensors".to_string()).is_err());
+        assert!(InitialWeights::try_from("checkpoint:".to_string()).is_err());
+    }
+
+    #[test]
+    fn the_defaults_are_valid_and_a_bad_range_names_its_key() {
+        assert!(TrainingConfig::default().validate().is_ok());
+        let config = TrainingConfig {
+            gae_lambda: 1.5,
+            ..TrainingConfig::default()
+        };
+        let error = config.validate().unwrap_err();
+        assert_eq!(error.key.as_deref(), Some("gae_lambda"), "{error}");
+    }
+}

@@ -1,0 +1,785 @@
+//! `vxn-engine train`: MDPPO (or imitation of the oracle) over the scenario's training stream,
+//! with checkpoints, `metrics.jsonl`, `curves.png`, periodic greedy evaluation on val_unseen and
+//! resumption from the latest complete checkpoint.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::Instant;
+
+use anyhow::{Context, anyhow, bail};
+use candle_core::Device;
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::{Deserialize, Serialize};
+use vxn_agents::training::{
+    SlotOutcome, Trainer, TrainingConfig, TrainingPolicy, UpdateStatistics,
+};
+use vxn_agents::{NavigationModel, SlotObservations};
+use vxn_components::{Split, Task, stream_seed};
+use vxn_systems::episodes::{EpisodeQueue, EpisodeSource};
+use vxn_systems::metrics::TaskSplitResult;
+
+use crate::curves::{Panel, Series, draw_panels};
+use crate::episode_sets::{evaluation_episodes, prepare_episodes};
+use crate::output::write_atomically;
+use crate::policy_choice::{PolicyChoice, Sensors, check_sensors};
+use crate::scenario::Scenario;
+use crate::simulation::Engine;
+use crate::world_data::WorldData;
+
+/// One line of `metrics.jsonl`: what one update saw and did.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct UpdateRecord {
+    /// Updates completed, this one included.
+    pub update: u64,
+    /// Agent-steps collected so far.
+    pub frames: u64,
+    /// This update's agent-steps per second of rollout and update together.
+    pub frames_per_second: f64,
+    /// This update's agent-steps per second of the rollout alone.
+    pub rollout_frames_per_second: f64,
+    /// Seconds since the run (or its resumption) started.
+    pub wall_seconds: f64,
+    /// Per task: the episodes that ended during this update's rollout.
+    pub tasks: BTreeMap<String, TaskRecord>,
+    pub policy_loss: f64,
+    pub value_loss: f64,
+    pub entropy: f64,
+    pub approximate_kl: f64,
+    pub clip_fraction: f64,
+    pub imitation_loss: f64,
+    pub oracle_agreement: f64,
+    pub gradient_norm: f64,
+    pub learning_rate: f64,
+    pub teacher_forcing: f64,
+    /// The largest difference between the rollout's log-probabilities and values and the
+    /// update's replay of them before any parameter changed.
+    pub replay_error: f64,
+    /// Seconds of this update spent per stage.
+    pub seconds: StageSeconds,
+    /// Greedy val_unseen results per task, when this update was evaluated.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub evaluation: Option<BTreeMap<String, EvaluationRecord>>,
+}
+
+/// Episodes of one task that ended in one rollout.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct TaskRecord {
+    pub episodes: u64,
+    /// Mean summed reward of the ended episodes.
+    pub reward: f64,
+    pub success_rate: f64,
+    pub spl: f64,
+    /// Mean steps of the ended episodes.
+    pub episode_length: f64,
+}
+
+/// One task's greedy evaluation.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct EvaluationRecord {
+    pub episodes: u64,
+    pub success_rate: f64,
+    pub spl: f64,
+}
+
+/// Where one update's time went. Rendering and audio run side by side in Observe, so their sum
+/// may exceed the wall time they took.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
+pub struct StageSeconds {
+    /// Stepping the world: everything in the steps but rendering, audio and the policy.
+    pub simulation: f64,
+    pub rendering: f64,
+    pub audio: f64,
+    /// The policy's forward passes in the rollout, and the bootstrap values.
+    pub inference: f64,
+    /// Advantages, the minibatch passes and the optimiser steps.
+    pub update: f64,
+}
+
+/// `trainer.json` in a checkpoint directory, written last: its presence marks the checkpoint
+/// complete.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct CheckpointManifest {
+    updates: u64,
+    frames: u64,
+    /// Model file names, one per learner, in the learners' order.
+    models: Vec<String>,
+}
+
+/// `best/evaluation.json`: which update the best checkpoint is and what it reached.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct BestRecord {
+    update: u64,
+    mean_success_rate: f64,
+    tasks: BTreeMap<String, EvaluationRecord>,
+}
+
+/// Trains as the scenario's `[train]` table says; writes into `output` (default
+/// `runs/NAME-train`), continuing the latest complete checkpoint there with `resume`.
+pub fn train(path: &Path, output: Option<PathBuf>, resume: bool) -> anyhow::Result<()> {
+    let scenario = Scenario::load(path)?;
+    let config = scenario.train.clone().ok_or_else(|| {
+        anyhow!(
+            "{}: the scenario has no [train] table; add one (every key is listed in \
+             scenarios/reference.toml)",
+            path.display()
+        )
+    })?;
+    let output =
+        output.unwrap_or_else(|| Path::new("runs").join(format!("{}-train", scenario.name)));
+    let checkpoints = output.join("checkpoints");
+    let latest = latest_checkpoint(&checkpoints)?;
+    let resumed = match (resume, latest) {
+        (true, Some(latest)) => Some(latest),
+        (true, None) => bail!(
+            "--resume: {} holds no complete checkpoint to continue",
+            checkpoints.display()
+        ),
+        (false, Some(latest)) => bail!(
+            "{} already holds a training run (checkpoint {}); pass --resume to continue it or \
+             --output for a new one",
+            output.display(),
+            latest.display()
+        ),
+        (false, None) => None,
+    };
+    let slot_tasks: Vec<Task> = (0..config.parallel_episodes as usize)
+        .map(|slot| config.tasks[slot % config.tasks.len()])
+        .collect();
+    let (models, manifest) = match &resumed {
+        Some(directory) => {
+            let manifest = read_manifest(directory)?;
+            let models = manifest
+                .models
+                .iter()
+                .map(|name| load_model(&directory.join(name)))
+                .collect::<anyhow::Result<Vec<_>>>()?;
+            (models, Some(manifest))
+        }
+        None => (initial_models(&scenario, &config)?, None),
+    };
+    let sensors = Sensors {
+        render: scenario.render.as_ref(),
+        audio: scenario.audio.as_ref(),
+    };
+    for model in &models {
+        check_sensors(model, sensors).map_err(|message| {
+            anyhow!("{}: the trained model does not fit: {message}", path.display())
+        })?;
+    }
+    let mut trainer = Trainer::new(config.clone(), models, &slot_tasks, scenario.seed)?;
+    let mut records = Vec::new();
+    if let (Some(directory), Some(manifest)) = (&resumed, &manifest) {
+        for (learner, name) in trainer.learners_mut().iter_mut().zip(&manifest.models) {
+            let path = directory.join(optimizer_file(name));
+            learner.optimizer_mut().load_state(&path)?;
+        }
+        trainer.set_updates_done(manifest.updates);
+        records = read_records(&output.join("metrics.jsonl"), manifest.updates)?;
+        eprintln!(
+            "resuming {} after update {}",
+            directory.display(),
+            manifest.updates
+        );
+    }
+    let model_names = model_names(&trainer);
+    let trainer = Arc::new(Mutex::new(trainer));
+    let world = WorldData::build(&scenario)?;
+    let mut engine = Engine::from_scenario(&scenario)
+        .world(world)
+        .slots(config.parallel_episodes)
+        .tasks(&config.tasks)
+        .built_policy(Box::new(TrainingPolicy::new(trainer.clone())))
+        .build()?;
+    std::fs::create_dir_all(&checkpoints)
+        .with_context(|| format!("creating {}", checkpoints.display()))?;
+    let mut run = TrainingRun {
+        scenario: &scenario,
+        config: &config,
+        output: &output,
+        slot_tasks,
+        model_names,
+        best: read_best(&checkpoints)?,
+        records,
+        started: Instant::now(),
+    };
+    let first = lock(&trainer)?.updates_done();
+    let progress = ProgressBar::new(config.updates).with_style(
+        ProgressStyle::with_template("{bar:40} update {pos}/{len}  {msg}  ETA {eta}")
+            .expect("a valid template"),
+    );
+    progress.set_position(first);
+    for update in first..config.updates {
+        if update == first || update % config.checkpoint_every == 0 {
+            engine.restart_episodes(stream_seed(scenario.seed, "training-episodes", update));
+            lock(&trainer)?.restart();
+            engine.step()?;
+        }
+        let record = run.one_update(&mut engine, &trainer)?;
+        progress.set_message(format!("{:.0} frames/s", record.frames_per_second));
+        run.records.push(record);
+        let done = update + 1;
+        if done % config.checkpoint_every == 0 || done == config.updates {
+            let directory = run.save_checkpoint(&lock(&trainer)?)?;
+            if config.evaluation_every > 0
+                && (done % config.evaluation_every == 0 || done == config.updates)
+            {
+                run.evaluate(&directory)?;
+            }
+        }
+        run.write_metrics()?;
+        progress.set_position(done);
+    }
+    progress.finish_and_clear();
+    let frames = run.records.last().map_or(0, |record| record.frames);
+    println!(
+        "trained {} updates ({frames} frames) into {}",
+        config.updates,
+        output.display()
+    );
+    Ok(())
+}
+
+/// What a training run keeps between updates.
+struct TrainingRun<'a> {
+    scenario: &'a Scenario,
+    config: &'a TrainingConfig,
+    output: &'a Path,
+    slot_tasks: Vec<Task>,
+    /// One model file name per learner.
+    model_names: Vec<String>,
+    best: Option<BestRecord>,
+    records: Vec<UpdateRecord>,
+    started: Instant,
+}
+
+impl TrainingRun<'_> {
+    /// Collects one rollout, bootstraps and updates; returns the update's record.
+    fn one_update(
+        &mut self,
+        engine: &mut Engine,
+        trainer: &Arc<Mutex<Trainer>>,
+    ) -> anyhow::Result<UpdateRecord> {
+        let slots = self.slot_tasks.len();
+        let mut tasks: BTreeMap<Task, TaskSums> = BTreeMap::new();
+        let mut returns = vec![0.0f64; slots];
+        let (rendering_before, audio_before) = engine.sensor_seconds();
+        let policy_before = engine.policy_seconds();
+        let rollout_started = Instant::now();
+        for _ in 0..self.config.rollout_steps {
+            engine.step()?;
+            let outcomes = engine.slot_outcomes();
+            let reported: Vec<SlotOutcome> = outcomes
+                .iter()
+                .map(|(reward, outcome)| SlotOutcome {
+                    reward: reward.total,
+                    ended: outcome.ended,
+                })
+                .collect();
+            lock(trainer)?.record_outcomes(&reported)?;
+            for (slot, (reward, outcome)) in outcomes.iter().enumerate() {
+                returns[slot] += f64::from(reward.total);
+                if outcome.ended {
+                    let sums = tasks.entry(self.slot_tasks[slot]).or_default();
+                    sums.episodes += 1;
+                    sums.reward += returns[slot];
+                    sums.successes += u64::from(outcome.success);
+                    sums.spl += f64::from(outcome.spl);
+                    sums.steps += u64::from(outcome.steps);
+                    returns[slot] = 0.0;
+                }
+            }
+        }
+        let bootstrap_started = Instant::now();
+        let (rgb, depth, audio) = engine.observation_buffers();
+        let mut guard = lock(trainer)?;
+        guard.bootstrap(&SlotObservations {
+            rgb,
+            depth,
+            audio,
+            targets: &[],
+        })?;
+        let bootstrap_seconds = bootstrap_started.elapsed().as_secs_f64();
+        let rollout_seconds = rollout_started.elapsed().as_secs_f64();
+        let update_started = Instant::now();
+        let statistics = guard.update()?;
+        let update_seconds = update_started.elapsed().as_secs_f64();
+        let updates_done = guard.updates_done();
+        drop(guard);
+        let (rendering_after, audio_after) = engine.sensor_seconds();
+        let rendering = rendering_after - rendering_before;
+        let audio = audio_after - audio_before;
+        let inference = engine.policy_seconds() - policy_before + bootstrap_seconds;
+        let frames_now = (slots * self.config.rollout_steps) as u64;
+        let frames = self.records.last().map_or(0, |record| record.frames) + frames_now;
+        Ok(record_of(
+            updates_done,
+            frames,
+            &statistics,
+            tasks,
+            (frames_now as f64, rollout_seconds, update_seconds),
+            StageSeconds {
+                simulation: (rollout_seconds - inference - rendering.max(audio)).max(0.0),
+                rendering,
+                audio,
+                inference,
+                update: update_seconds,
+            },
+            self.started.elapsed().as_secs_f64(),
+        ))
+    }
+
+    /// Writes `checkpoints/update-NNNNNN/` (models, optimiser states, then `trainer.json`)
+    /// into a temporary directory renamed into place; returns the directory.
+    fn save_checkpoint(&self, trainer: &Trainer) -> anyhow::Result<PathBuf> {
+        let checkpoints = self.output.join("checkpoints");
+        let name = format!("update-{:06}", trainer.updates_done());
+        let directory = checkpoints.join(&name);
+        let partial = checkpoints.join(format!(".{name}.partial-{}", std::process::id()));
+        if partial.exists() {
+            std::fs::remove_dir_all(&partial)?;
+        }
+        std::fs::create_dir_all(&partial)
+            .with_context(|| format!("creating {}", partial.display()))?;
+        for (learner, name) in trainer.learners().iter().zip(&self.model_names) {
+            learner.model().save(partial.join(name))?;
+            learner.optimizer().save(partial.join(optimizer_file(name)))?;
+        }
+        let manifest = CheckpointManifest {
+            updates: trainer.updates_done(),
+            frames: self.records.last().map_or(0, |record| record.frames),
+            models: self.model_names.clone(),
+        };
+        let manifest_path = partial.join("trainer.json");
+        write_atomically(
+            &manifest_path,
+            (serde_json::to_string_pretty(&manifest)? + "\n").as_bytes(),
+        )
+        .with_context(|| format!("writing {}", manifest_path.display()))?;
+        if directory.exists() {
+            std::fs::remove_dir_all(&directory)
+                .with_context(|| format!("replacing {}", directory.display()))?;
+        }
+        std::fs::rename(&partial, &directory)
+            .with_context(|| format!("renaming {} into place", partial.display()))?;
+        Ok(directory)
+    }
+
+    /// Greedy val_unseen evaluation of the checkpoint in `directory`; keeps it as `best` when
+    /// its mean SR over the tasks is the highest so far, and notes it in the last record.
+    fn evaluate(&mut self, directory: &Path) -> anyhow::Result<()> {
+        let paths: Vec<PathBuf> = self
+            .model_names
+            .iter()
+            .map(|name| directory.join(name))
+            .collect();
+        let results = evaluate_checkpoint(self.scenario, self.config, &paths)?;
+        let tasks: BTreeMap<String, EvaluationRecord> = results
+            .iter()
+            .map(|result| {
+                (
+                    result.task.name().to_string(),
+                    EvaluationRecord {
+                        episodes: result.episodes,
+                        success_rate: result.success_rate,
+                        spl: result.spl,
+                    },
+                )
+            })
+            .collect();
+        let mean_success_rate =
+            tasks.values().map(|task| task.success_rate).sum::<f64>() / tasks.len().max(1) as f64;
+        let update = self.records.last().map_or(0, |record| record.update);
+        if self
+            .best
+            .as_ref()
+            .is_none_or(|best| mean_success_rate > best.mean_success_rate)
+        {
+            let best = BestRecord {
+                update,
+                mean_success_rate,
+                tasks: tasks.clone(),
+            };
+            self.save_best(directory, &best)?;
+            self.best = Some(best);
+        }
+        if let Some(record) = self.records.last_mut() {
+            record.evaluation = Some(tasks);
+        }
+        Ok(())
+    }
+
+    /// Copies the models of `directory` into `checkpoints/best/` (each file atomically) and
+    /// writes `best/evaluation.json` last.
+    fn save_best(&self, directory: &Path, best: &BestRecord) -> anyhow::Result<()> {
+        let target = self.output.join("checkpoints").join("best");
+        std::fs::create_dir_all(&target)
+            .with_context(|| format!("creating {}", target.display()))?;
+        for name in &self.model_names {
+            let model = load_model(&directory.join(name))?;
+            model.save(target.join(name))?;
+        }
+        let path = target.join("evaluation.json");
+        write_atomically(
+            &path,
+            (serde_json::to_string_pretty(best)? + "\n").as_bytes(),
+        )
+        .with_context(|| format!("writing {}", path.display()))?;
+        Ok(())
+    }
+
+    /// Rewrites `metrics.jsonl` and `curves.png` whole, each atomically.
+    fn write_metrics(&self) -> anyhow::Result<()> {
+        let mut lines = String::new();
+        for record in &self.records {
+            lines.push_str(&serde_json::to_string(record)?);
+            lines.push('\n');
+        }
+        let path = self.output.join("metrics.jsonl");
+        write_atomically(&path, lines.as_bytes())
+            .with_context(|| format!("writing {}", path.display()))?;
+        draw_panels(&curve_panels(&self.records), 2, &self.output.join("curves.png"))?;
+        Ok(())
+    }
+}
+
+/// Sums over the ended episodes of one task.
+#[derive(Default)]
+struct TaskSums {
+    episodes: u64,
+    reward: f64,
+    successes: u64,
+    spl: f64,
+    steps: u64,
+}
+
+/// The record of one update: `(frames, rollout seconds, update seconds)` give the rates.
+fn record_of(
+    update: u64,
+    frames: u64,
+    statistics: &UpdateStatistics,
+    tasks: BTreeMap<Task, TaskSums>,
+    (frames_now, rollout_seconds, update_seconds): (f64, f64, f64),
+    seconds: StageSeconds,
+    wall_seconds: f64,
+) -> UpdateRecord {
+    UpdateRecord {
+        update,
+        frames,
+        frames_per_second: frames_now / (rollout_seconds + update_seconds).max(1e-9),
+        rollout_frames_per_second: frames_now / rollout_seconds.max(1e-9),
+        wall_seconds,
+        tasks: tasks
+            .into_iter()
+            .map(|(task, sums)| {
+                let episodes = sums.episodes.max(1) as f64;
+                (
+                    task.name().to_string(),
+                    TaskRecord {
+                        episodes: sums.episodes,
+                        reward: sums.reward / episodes,
+                        success_rate: sums.successes as f64 / episodes,
+                        spl: sums.spl / episodes,
+                        episode_length: sums.steps as f64 / episodes,
+                    },
+                )
+            })
+            .collect(),
+        policy_loss: statistics.policy_loss,
+        value_loss: statistics.value_loss,
+        entropy: statistics.entropy,
+        approximate_kl: statistics.approximate_kl,
+        clip_fraction: statistics.clip_fraction,
+        imitation_loss: statistics.imitation_loss,
+        oracle_agreement: statistics.oracle_agreement,
+        gradient_norm: statistics.gradient_norm,
+        learning_rate: statistics.learning_rate,
+        teacher_forcing: statistics.teacher_forcing,
+        replay_error: statistics.replay_error,
+        seconds,
+        evaluation: None,
+    }
+}
+
+/// The learning curves: SR and reward per task against frames, the losses, and the greedy
+/// evaluations.
+fn curve_panels(records: &[UpdateRecord]) -> Vec<Panel> {
+    let task_names: Vec<String> = records
+        .iter()
+        .flat_map(|record| record.tasks.keys().cloned())
+        .collect::<std::collections::BTreeSet<_>>()
+        .into_iter()
+        .collect();
+    let per_task = |pick: &dyn Fn(&TaskRecord) -> f64| -> Vec<Series> {
+        task_names
+            .iter()
+            .map(|name| Series {
+                name: name.clone(),
+                points: records
+                    .iter()
+                    .filter_map(|record| {
+                        let task = record.tasks.get(name)?;
+                        (task.episodes > 0).then(|| (record.frames as f64, pick(task)))
+                    })
+                    .collect(),
+            })
+            .collect()
+    };
+    let over_frames = |name: &str, pick: &dyn Fn(&UpdateRecord) -> f64| Series {
+        name: name.to_string(),
+        points: records
+            .iter()
+            .map(|record| (record.frames as f64, pick(record)))
+            .collect(),
+    };
+    let evaluation = task_names
+        .iter()
+        .map(|name| Series {
+            name: name.clone(),
+            points: records
+                .iter()
+                .filter_map(|record| {
+                    let task = record.evaluation.as_ref()?.get(name)?;
+                    Some((record.frames as f64, task.success_rate))
+                })
+                .collect(),
+        })
+        .collect();
+    let panel = |title: &str, y_label: &str, series: Vec<Series>| Panel {
+        title: title.to_string(),
+        x_label: "frames".to_string(),
+        y_label: y_label.to_string(),
+        series,
+    };
+    vec![
+        panel(
+            "training success rate",
+            "SR",
+            per_task(&|task| task.success_rate),
+        ),
+        panel("episode reward", "reward", per_task(&|task| task.reward)),
+        panel(
+            "losses",
+            "loss",
+            vec![
+                over_frames("policy", &|record| record.policy_loss),
+                over_frames("value", &|record| record.value_loss),
+                over_frames("imitation", &|record| record.imitation_loss),
+            ],
+        ),
+        panel(
+            "entropy",
+            "nats",
+            vec![over_frames("entropy", &|record| record.entropy)],
+        ),
+        panel("val_unseen success rate (greedy)", "SR", evaluation),
+        panel(
+            "throughput",
+            "frames/s",
+            vec![
+                over_frames("training", &|record| record.frames_per_second),
+                over_frames("rollout only", &|record| record.rollout_frames_per_second),
+            ],
+        ),
+    ]
+}
+
+/// Greedy results on val_unseen of the models at `paths`, `evaluation_episodes` per task.
+fn evaluate_checkpoint(
+    scenario: &Scenario,
+    config: &TrainingConfig,
+    paths: &[PathBuf],
+) -> anyhow::Result<Vec<TaskSplitResult>> {
+    let mut scenario = scenario.clone();
+    scenario.run.episodes_per_task = config.evaluation_episodes;
+    let world = WorldData::build(&scenario)?;
+    let mut episodes = Vec::new();
+    for &task in &config.tasks {
+        episodes.extend(evaluation_episodes(
+            &scenario,
+            &world,
+            task,
+            Split::ValUnseen,
+        )?);
+    }
+    let prepared = prepare_episodes(episodes, scenario.agent.step_length);
+    let slots = scenario
+        .run
+        .parallel_episodes
+        .min(prepared.len().max(1) as u32);
+    let mut engine = Engine::from_scenario(&scenario)
+        .world(world)
+        .slots(slots)
+        .tasks(&config.tasks)
+        .episodes(EpisodeSource::Queue(EpisodeQueue::new(prepared)))
+        .policy(PolicyChoice::Checkpoint(paths.to_vec()))
+        .build()?;
+    while !engine.is_finished() {
+        engine.step()?;
+    }
+    Ok(engine.metrics().results())
+}
+
+/// The models a run starts from: `init`'s checkpoints, or fresh ones from the seed (one for
+/// every task, or one per task).
+fn initial_models(
+    scenario: &Scenario,
+    config: &TrainingConfig,
+) -> anyhow::Result<Vec<NavigationModel>> {
+    if let Some(init) = &config.init {
+        let models = init
+            .checkpoints
+            .iter()
+            .map(|path| load_model(path))
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        for (model, path) in models.iter().zip(&init.checkpoints) {
+            if model.config().architecture() != config.model.architecture {
+                bail!(
+                    "train.init: {} is a {} model, train.model asks for {}",
+                    path.display(),
+                    model.config().architecture(),
+                    config.model
+                );
+            }
+        }
+        let expected = if config.multitask {
+            1
+        } else {
+            config.tasks.len()
+        };
+        if models.len() != expected {
+            bail!(
+                "train.init: {} checkpoints given, a {} run needs {expected}",
+                models.len(),
+                if config.multitask {
+                    "multitask"
+                } else {
+                    "single-task"
+                }
+            );
+        }
+        return Ok(models);
+    }
+    let base = config.model.config();
+    let configs = if config.multitask {
+        vec![base]
+    } else {
+        config
+            .tasks
+            .iter()
+            .map(|&task| base.single_task(task))
+            .collect()
+    };
+    configs
+        .into_iter()
+        .enumerate()
+        .map(|(index, model)| {
+            let seed = stream_seed(scenario.seed, "training-model", index as u64);
+            Ok(NavigationModel::new(model, seed, &Device::Cpu)?)
+        })
+        .collect()
+}
+
+/// Loads a model checkpoint, naming the file on failure.
+fn load_model(path: &Path) -> anyhow::Result<NavigationModel> {
+    NavigationModel::load(path, &Device::Cpu)
+        .with_context(|| format!("loading the checkpoint {}", path.display()))
+}
+
+/// One file name per learner: `model.safetensors` for a multitask model,
+/// `model-TASK.safetensors` for each single-task one.
+fn model_names(trainer: &Trainer) -> Vec<String> {
+    trainer
+        .learners()
+        .iter()
+        .map(|learner| match learner.model().tasks() {
+            [task] if trainer.learners().len() > 1 => format!("model-{}.safetensors", task.name()),
+            _ => "model.safetensors".to_string(),
+        })
+        .collect()
+}
+
+/// The optimiser state file beside model file `name`.
+fn optimizer_file(name: &str) -> String {
+    name.replacen("model", "optimizer", 1)
+}
+
+/// The complete checkpoint with the most updates under `checkpoints`, if any (directories
+/// `update-NNNNNN` holding `trainer.json`; partial ones are ignored).
+fn latest_checkpoint(checkpoints: &Path) -> anyhow::Result<Option<PathBuf>> {
+    let Ok(entries) = std::fs::read_dir(checkpoints) else {
+        return Ok(None);
+    };
+    let mut latest: Option<(u64, PathBuf)> = None;
+    for entry in entries {
+        let entry = entry.with_context(|| format!("reading {}", checkpoints.display()))?;
+        let name = entry.file_name();
+        let Some(number) = name
+            .to_str()
+            .and_then(|name| name.strip_prefix("update-"))
+            .and_then(|number| number.parse::<u64>().ok())
+        else {
+            continue;
+        };
+        let directory = entry.path();
+        if directory.join("trainer.json").is_file()
+            && latest.as_ref().is_none_or(|(best, _)| number > *best)
+        {
+            latest = Some((number, directory));
+        }
+    }
+    Ok(latest.map(|(_, directory)| directory))
+}
+
+/// Reads a checkpoint's `trainer.json`.
+fn read_manifest(directory: &Path) -> anyhow::Result<CheckpointManifest> {
+    let path = directory.join("trainer.json");
+    let text =
+        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| {
+        format!(
+            "{}: not a checkpoint manifest (expected updates, frames and models)",
+            path.display()
+        )
+    })
+}
+
+/// The best checkpoint's record so far, if one was written.
+fn read_best(checkpoints: &Path) -> anyhow::Result<Option<BestRecord>> {
+    let path = checkpoints.join("best").join("evaluation.json");
+    if !path.exists() {
+        return Ok(None);
+    }
+    let text =
+        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    Ok(Some(serde_json::from_str(&text).with_context(|| {
+        format!("{}: not a best-checkpoint record", path.display())
+    })?))
+}
+
+/// The records of updates `1..=updates` from an existing `metrics.jsonl` (a resumed run
+/// rewrites the later ones).
+fn read_records(path: &Path, updates: u64) -> anyhow::Result<Vec<UpdateRecord>> {
+    if !path.exists() {
+        return Ok(Vec::new());
+    }
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut records = Vec::new();
+    for (index, line) in text.lines().enumerate() {
+        let record: UpdateRecord = serde_json::from_str(line).with_context(|| {
+            format!("{}:{}: not a metrics record", path.display(), index + 1)
+        })?;
+        if record.update <= updates {
+            records.push(record);
+        }
+    }
+    Ok(records)
+}
+
+/// The trainer, or an error if a panic poisoned it.
+fn lock(trainer: &Mutex<Trainer>) -> anyhow::Result<MutexGuard<'_, Trainer>> {
+    trainer
+        .lock()
+        .map_err(|_| anyhow!("the trainer was poisoned by a panic"))
+}
