@@ -24,11 +24,7 @@ impl NavigationModel {
             .into_iter()
             .map(|(name, var)| (name, var.as_tensor().clone()))
             .collect();
-        let temporary = path.with_extension("safetensors.partial");
-        candle_core::safetensors::save(&tensors, &temporary)
-            .map_err(|error| AgentError::file(&temporary, format!("cannot write: {error}")))?;
-        std::fs::rename(&temporary, path)
-            .map_err(|error| AgentError::file(path, format!("cannot write: {error}")))?;
+        write_safetensors(&tensors, path)?;
         let config = serde_json::to_string_pretty(self.config()).expect("configs serialise");
         let config_file = config_path(path);
         let temporary = config_file.with_extension("json.partial");
@@ -80,6 +76,16 @@ impl NavigationModel {
         }
         Ok(model)
     }
+}
+
+/// Writes `tensors` to `path` in safetensors through a temporary file beside it renamed into
+/// place, so that an interrupted write never leaves a partial file under `path`.
+pub(crate) fn write_safetensors(tensors: &HashMap<String, Tensor>, path: &Path) -> AgentResult<()> {
+    let temporary = path.with_extension("safetensors.partial");
+    candle_core::safetensors::save(tensors, &temporary)
+        .map_err(|error| AgentError::file(&temporary, format!("cannot write: {error}")))?;
+    std::fs::rename(&temporary, path)
+        .map_err(|error| AgentError::file(path, format!("cannot write: {error}")))
 }
 
 /// Reads every tensor of a safetensors file, first checking that the file holds all the bytes
