@@ -12,6 +12,9 @@ pub enum AgentError {
     /// Inputs do not match the model's layout.
     #[error("invalid model input: {0}")]
     Input(String),
+    /// Training data (gradients, rollout steps, loss rows) do not fit together.
+    #[error("invalid training input: {0}")]
+    Training(String),
     /// A policy could not choose its actions for a step.
     #[error("the {policy} policy cannot act: {source}")]
     Act {

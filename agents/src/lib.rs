@@ -22,6 +22,7 @@ mod policy;
 mod pretrained;
 mod random;
 pub mod seq2seq;
+pub mod training;
 pub mod vienna;
 
 pub use architecture::{Architecture, Preset};
