@@ -2,5 +2,7 @@
 //! terms, and an AdamW optimizer whose state can be saved and resumed.
 
 mod advantages;
+mod ppo_loss;
 
 pub use advantages::{StepEnd, generalized_advantages};
+pub use ppo_loss::{PpoLoss, PpoLossConfig, PpoRows, entropy, log_probabilities, ppo_loss};
