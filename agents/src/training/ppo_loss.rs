@@ -45,13 +45,16 @@ impl PpoLossConfig {
             self.clip > 0.0 && self.clip < 1.0,
             "a number above 0 and below 1",
         );
-        checks.number("value_coefficient", self.value_coefficient, 0.0, f64::MAX);
-        checks.number(
-            "entropy_coefficient",
-            self.entropy_coefficient,
-            0.0,
-            f64::MAX,
-        );
+        for (key, coefficient) in [
+            ("value_coefficient", self.value_coefficient),
+            ("entropy_coefficient", self.entropy_coefficient),
+        ] {
+            checks.require(
+                key,
+                coefficient.is_finite() && coefficient >= 0.0,
+                "a finite number, 0 or more",
+            );
+        }
         checks.finish()
     }
 }
