@@ -6,7 +6,8 @@
 //! [`Preset`] size, or written out) into a [`NavigationModel`] (weights, per-slot state,
 //! checkpoints) and wrapped as a [`NeuralPolicy`]. Both networks read the same [`inputs`], share
 //! their [`perception`] and end in the same [`heads`]; [`NavigationModel`] dispatches to them,
-//! and they never depend back on it.
+//! and they never depend back on it. [`training`] holds what PPO training computes: generalized
+//! advantages, the loss terms and an AdamW optimizer whose state is saved and resumed.
 
 mod architecture;
 mod checkpoint;
