@@ -400,6 +400,34 @@ mod tests {
     }
 
     #[test]
+    fn the_reference_train_table_documents_exactly_the_train_defaults() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/reference.toml");
+        let text = std::fs::read_to_string(path).unwrap();
+        let start = text.find("# [train]").unwrap();
+        let block = &text[start..];
+        // The example checkpoint is not a default.
+        let uncommented: Vec<&str> = block
+            .lines()
+            .map(|line| line.strip_prefix("# ").unwrap_or(line))
+            .filter(|line| !line.starts_with("init"))
+            .collect();
+        let scenario = parse(&format!("name = \"x\"\n{}\n", uncommented.join("\n"))).unwrap();
+        assert_eq!(scenario.train, Some(TrainingConfig::default()));
+    }
+
+    #[test]
+    fn a_bad_train_value_is_named_with_its_key_and_line() {
+        let error = parse("name = \"x\"\n[train]\nparallel_episodes = 6\n").unwrap_err();
+        assert_eq!(
+            error.key.as_deref(),
+            Some("train.parallel_episodes"),
+            "{error}"
+        );
+        assert_eq!(error.location.map(|(line, _)| line), Some(3), "{error}");
+        assert!(error.to_string().contains("multiple of the 4 tasks"), "{error}");
+    }
+
+    #[test]
     fn a_misspelt_key_is_named_with_its_line() {
         let error = parse("name = \"x\"\n[run]\nparallel_episode = 4\n").unwrap_err();
         let text = error.to_string();

@@ -1,10 +1,19 @@
-//! What training a policy with PPO computes: generalized advantages over rollouts, the PPO loss
-//! terms, and an AdamW optimizer whose state can be saved and resumed.
+//! Training a policy: MDPPO or imitation of the oracle over every slot's rollouts
+//! ([`Trainer`], acting through [`TrainingPolicy`]), with what it computes — generalized
+//! advantages, the PPO loss terms, and an AdamW optimizer whose state can be saved and resumed —
+//! and the `[train]` settings ([`TrainingConfig`]).
 
 mod adamw;
 mod advantages;
 mod ppo_loss;
+mod rollout;
+mod trainer;
+mod training_config;
+mod training_policy;
 
 pub use adamw::{AdamW, AdamWConfig, OptimizedVariable};
 pub use advantages::{StepEnd, generalized_advantages};
 pub use ppo_loss::{PpoLoss, PpoLossConfig, PpoRows, entropy, log_probabilities, ppo_loss};
+pub use trainer::{Learner, SlotOutcome, Trainer, UpdateStatistics};
+pub use training_config::{Algorithm, InitialWeights, TrainedModel, TrainingConfig};
+pub use training_policy::TrainingPolicy;

@@ -6,12 +6,11 @@ use crate::inputs::{ObservationLayout, Observations, Target, Targets};
 use crate::AgentResult;
 
 /// What a learner recorded for its rows in one step: the inputs the model read (observations of
-/// the modalities it reads, previous actions, episode starts), what it did (the executed action,
+/// the modalities it reads, previous actions), what it did (the executed action,
 /// its log-probability and the value under the acting parameters, the oracle's action when
 /// imitating) and, once the engine has stepped, the reward and how the step ended.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct RecordedStep {
-    pub starts: Vec<bool>,
     pub previous_actions: Vec<u32>,
     pub actions: Vec<u32>,
     pub log_probs: Vec<f32>,

@@ -1,7 +1,7 @@
 use candle_core::{Device, Tensor};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
-use vxn_components::{Action, OracleHint, Task, stream_seed};
+use vxn_components::{Action, Task, stream_seed};
 
 use super::adamw::{AdamW, AdamWConfig};
 use super::advantages::{StepEnd, generalized_advantages};
@@ -288,7 +288,6 @@ impl Trainer {
             let values = output.values.to_vec1::<f32>()?;
             let entries = output.history_entries.to_vec2::<f32>()?;
             let mut recorded = RecordedStep {
-                starts: rows.iter().map(|&slot| batch.episode_starts[slot]).collect(),
                 previous_actions: rows
                     .iter()
                     .map(|&slot| {
@@ -440,7 +439,7 @@ impl Trainer {
         let mut weight_sum = 0.0;
         let mut replay_error: f64 = 0.0;
         for (index, learner) in self.learners.iter_mut().enumerate() {
-            learner.optimizer.set_learning_rate(learning_rate);
+            learner.optimizer.set_learning_rate(learning_rate)?;
             let mut random = Pcg64Mcg::seed_from_u64(stream_seed(
                 self.seed,
                 "training-minibatches",
@@ -743,4 +742,163 @@ fn scale(total: &mut UpdateStatistics, factor: f64) {
         ..UpdateStatistics::default()
     };
     accumulate(total, &copy, factor);
+}
+
+#[cfg(test)]
+mod tests {
+    use rand::{RngExt, SeedableRng};
+    use rand_pcg::Pcg64Mcg;
+
+    use super::*;
+    use crate::test_support::{random_target, tiny_vienna};
+    use crate::{ModelConfig, PolicyBatch};
+
+    /// A stand-in world for the trainer: random observations every step, each slot's episode
+    /// ending at the steps `ends[slot]` lists.
+    struct RandomWorld {
+        stream: Pcg64Mcg,
+        targets: Vec<Target>,
+        starts: Vec<bool>,
+        steps: usize,
+    }
+
+    impl RandomWorld {
+        fn buffers(&mut self, model: &NavigationModel, slots: usize) -> (Vec<u8>, Vec<f32>, Vec<f32>) {
+            let layout = model.observation_layout();
+            let stream = &mut self.stream;
+            (
+                (0..slots * layout.rgb_values()).map(|_| stream.random()).collect(),
+                (0..slots * layout.depth_values())
+                    .map(|_| stream.random_range(0.0..10.0))
+                    .collect(),
+                (0..slots * layout.audio_values())
+                    .map(|_| stream.random_range(0.0..3.0))
+                    .collect(),
+            )
+        }
+    }
+
+    /// Runs `rollouts` rollouts of `steps` steps over one slot per task, episodes ending (by the
+    /// step limit, or by STOP when the policy chose it) at the steps in `ends`; returns every
+    /// update's statistics.
+    fn train(config: TrainingConfig, rollouts: usize, ends: &[&[usize]]) -> Vec<UpdateStatistics> {
+        let model =
+            NavigationModel::new(ModelConfig::Vienna(tiny_vienna()), 91, &Device::Cpu).unwrap();
+        let reference =
+            NavigationModel::new(ModelConfig::Vienna(tiny_vienna()), 91, &Device::Cpu).unwrap();
+        let tasks = Task::ALL.to_vec();
+        let slots = tasks.len();
+        let steps = config.rollout_steps;
+        let mut trainer = Trainer::new(config, vec![model], &tasks, 5).unwrap();
+        let perception = tiny_vienna().perception;
+        let mut world = RandomWorld {
+            stream: Pcg64Mcg::seed_from_u64(92),
+            targets: Vec::new(),
+            starts: vec![true; slots],
+            steps: 0,
+        };
+        world.targets = tasks
+            .iter()
+            .map(|&task| random_target(task, &perception, &mut world.stream))
+            .collect();
+        let active = vec![true; slots];
+        let mut statistics = Vec::new();
+        for _ in 0..rollouts {
+            for _ in 0..steps {
+                let (rgb, depth, audio) = world.buffers(&reference, slots);
+                let batch = PolicyBatch {
+                    tasks: &tasks,
+                    episode_starts: &world.starts,
+                    active: &active,
+                    oracle_hints: None,
+                };
+                let observations = SlotObservations {
+                    rgb: Some(&rgb),
+                    depth: Some(&depth),
+                    audio: Some(&audio),
+                    targets: &world.targets,
+                };
+                let mut actions = vec![Action::STOP; slots];
+                trainer.act(&batch, &observations, &mut actions).unwrap();
+                let outcomes: Vec<SlotOutcome> = (0..slots)
+                    .map(|slot| SlotOutcome {
+                        reward: world.stream.random_range(-1.0..1.0),
+                        ended: ends[slot].contains(&world.steps)
+                            || actions[slot] == Action::STOP,
+                    })
+                    .collect();
+                world.starts = outcomes.iter().map(|outcome| outcome.ended).collect();
+                for slot in 0..slots {
+                    if world.starts[slot] {
+                        world.targets[slot] =
+                            random_target(tasks[slot], &perception, &mut world.stream);
+                    }
+                }
+                trainer.record_outcomes(&outcomes).unwrap();
+                world.steps += 1;
+            }
+            let (rgb, depth, audio) = world.buffers(&reference, slots);
+            trainer
+                .bootstrap(&SlotObservations {
+                    rgb: Some(&rgb),
+                    depth: Some(&depth),
+                    audio: Some(&audio),
+                    targets: &world.targets,
+                })
+                .unwrap();
+            statistics.push(trainer.update().unwrap());
+        }
+        statistics
+    }
+
+    /// With parameters that do not change (learning rate and weight decay 0), the update's
+    /// forward pass over segments — episodes that began in an earlier rollout continuing its
+    /// stored history entries included — replays the rollout's log-probabilities and values.
+    #[test]
+    fn the_update_replays_the_rollouts_log_probabilities_across_rollouts() {
+        let config = TrainingConfig {
+            rollout_steps: 6,
+            minibatches: 1,
+            learning_rate: 0.0,
+            weight_decay: 0.0,
+            ..TrainingConfig::default()
+        };
+        let statistics = train(config, 3, &[&[2], &[], &[8, 13], &[4, 9]]);
+        for (update, statistics) in statistics.iter().enumerate() {
+            assert!(
+                statistics.replay_error <= 1e-4,
+                "update {update} replays with error {}",
+                statistics.replay_error
+            );
+        }
+    }
+
+    /// Updates that change the parameters report finite losses, a gradient norm and clipping
+    /// statistics.
+    #[test]
+    fn updates_report_finite_losses_and_change_the_statistics() {
+        let config = TrainingConfig {
+            rollout_steps: 4,
+            minibatches: 2,
+            learning_rate: 1e-3,
+            ..TrainingConfig::default()
+        };
+        let statistics = train(config, 2, &[&[1], &[], &[2], &[]]);
+        for statistics in &statistics {
+            for value in [
+                statistics.policy_loss,
+                statistics.value_loss,
+                statistics.entropy,
+                statistics.approximate_kl,
+                statistics.gradient_norm,
+            ] {
+                assert!(value.is_finite(), "{statistics:?}");
+            }
+            assert!(statistics.gradient_norm > 0.0, "{statistics:?}");
+            assert!((0.0..=1.0).contains(&statistics.clip_fraction));
+            // Entropy of 13 actions lies between 0 and ln 13.
+            assert!(statistics.entropy > 0.0 && statistics.entropy <= 13f64.ln() + 1e-6);
+        }
+        assert!(statistics[1].approximate_kl >= 0.0);
+    }
 }

@@ -220,7 +220,7 @@ pub fn train(path: &Path, output: Option<PathBuf>, resume: bool) -> anyhow::Resu
         run.records.push(record);
         let done = update + 1;
         if done % config.checkpoint_every == 0 || done == config.updates {
-            let directory = run.save_checkpoint(&lock(&trainer)?)?;
+            let directory = run.save_checkpoint(&*lock(&trainer)?)?;
             if config.evaluation_every > 0
                 && (done % config.evaluation_every == 0 || done == config.updates)
             {
