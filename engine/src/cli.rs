@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
 use vxn_agents::Preset;
+use vxn_agents::training::{Algorithm, TrainedModel};
 
 use crate::policy_choice::PolicyChoice;
 
@@ -48,6 +49,16 @@ enum Action {
         /// Continue from the latest complete checkpoint in the output directory.
         #[arg(long)]
         resume: bool,
+        /// The network trained (default: the scenario's `train.model`), `ARCHITECTURE:PRESET`.
+        #[arg(long)]
+        model: Option<TrainedModel>,
+        /// `mdppo` or `imitation` (default: the scenario's `train.algorithm`).
+        #[arg(long)]
+        algorithm: Option<Algorithm>,
+        /// Start from these checkpoints (comma-separated: one single-task model per task)
+        /// instead of `train.init`.
+        #[arg(long)]
+        init: Option<String>,
     },
     /// Measure throughput on streamed training episodes.
     Bench {
@@ -140,7 +151,19 @@ impl Command {
                 scenario,
                 output,
                 resume,
-            } => commands::train(&scenario, output, resume),
+                model,
+                algorithm,
+                init,
+            } => commands::train(
+                &scenario,
+                commands::TrainOverrides {
+                    output,
+                    resume,
+                    model,
+                    algorithm,
+                    init,
+                },
+            ),
             Action::Bench { scenario, json } => commands::bench(&scenario, json),
             Action::Agent {
                 action: AgentAction::Info { preset },

@@ -17,6 +17,18 @@ pub enum Algorithm {
     Imitation,
 }
 
+impl FromStr for Algorithm {
+    type Err = String;
+
+    fn from_str(text: &str) -> Result<Self, String> {
+        match text {
+            "mdppo" => Ok(Algorithm::Mdppo),
+            "imitation" => Ok(Algorithm::Imitation),
+            _ => Err(format!("expected \"mdppo\" or \"imitation\", found {text:?}")),
+        }
+    }
+}
+
 /// The network a run trains, written `ARCHITECTURE:PRESET` (`vienna:cpu-small`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(try_from = "String", into = "String")]

@@ -24,7 +24,7 @@ pub use bench::{BenchReport, bench, measure};
 pub use generate_dataset::generate_dataset;
 pub use render::render;
 pub use run::{RunOverrides, RunReport, evaluate, run};
-pub use train::{UpdateRecord, train};
+pub use train::{TrainOverrides, UpdateRecord, train};
 
 /// An engine that has stepped once over `per_task` val_seen episodes of every task, one slot
 /// each (random policy): every slot's episode has started and been observed.

@@ -12,7 +12,8 @@ use candle_core::Device;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 use vxn_agents::training::{
-    SlotOutcome, Trainer, TrainingConfig, TrainingPolicy, UpdateStatistics,
+    Algorithm, InitialWeights, SlotOutcome, TrainedModel, Trainer, TrainingConfig,
+    TrainingPolicy, UpdateStatistics,
 };
 use vxn_agents::{NavigationModel, SlotObservations};
 use vxn_components::{Split, Task, stream_seed};
@@ -114,19 +115,49 @@ struct BestRecord {
     tasks: BTreeMap<String, EvaluationRecord>,
 }
 
-/// Trains as the scenario's `[train]` table says; writes into `output` (default
-/// `runs/NAME-train`), continuing the latest complete checkpoint there with `resume`.
-pub fn train(path: &Path, output: Option<PathBuf>, resume: bool) -> anyhow::Result<()> {
-    let scenario = Scenario::load(path)?;
-    let config = scenario.train.clone().ok_or_else(|| {
+/// Command-line values that replace the scenario's.
+#[derive(Debug, Default)]
+pub struct TrainOverrides {
+    /// The output directory (default `runs/NAME-train`).
+    pub output: Option<PathBuf>,
+    /// Continue the latest complete checkpoint in the output directory.
+    pub resume: bool,
+    pub model: Option<TrainedModel>,
+    pub algorithm: Option<Algorithm>,
+    /// Checkpoint paths, comma-separated, with or without the `checkpoint:` prefix.
+    pub init: Option<String>,
+}
+
+/// Trains as the scenario's `[train]` table (with `overrides`) says, writing into the output
+/// directory.
+pub fn train(path: &Path, overrides: TrainOverrides) -> anyhow::Result<()> {
+    let mut scenario = Scenario::load(path)?;
+    let config = scenario.train.as_mut().ok_or_else(|| {
         anyhow!(
             "{}: the scenario has no [train] table; add one (every key is listed in \
              scenarios/reference.toml)",
             path.display()
         )
     })?;
-    let output =
-        output.unwrap_or_else(|| Path::new("runs").join(format!("{}-train", scenario.name)));
+    if let Some(model) = overrides.model {
+        config.model = model;
+    }
+    if let Some(algorithm) = overrides.algorithm {
+        config.algorithm = algorithm;
+    }
+    if let Some(init) = overrides.init {
+        let text = if init.starts_with("checkpoint:") {
+            init
+        } else {
+            format!("checkpoint:{init}")
+        };
+        config.init = Some(InitialWeights::try_from(text).map_err(|message| anyhow!("--init: {message}"))?);
+    }
+    let config = config.clone();
+    let resume = overrides.resume;
+    let output = overrides
+        .output
+        .unwrap_or_else(|| Path::new("runs").join(format!("{}-train", scenario.name)));
     let checkpoints = output.join("checkpoints");
     let latest = latest_checkpoint(&checkpoints)?;
     let resumed = match (resume, latest) {

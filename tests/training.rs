@@ -1,0 +1,242 @@
+//! `vxn-engine train` end to end: a run killed with SIGKILL and resumed ends with the parameters
+//! of an uninterrupted run (on another thread count), every output is complete, and bad input
+//! (no checkpoint to resume, a corrupt one, an `init` model that does not fit the sensors, a
+//! value out of range) fails with a clear message and exit code 1, overwriting nothing.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use candle_core::Device;
+use vxn_agents::NavigationModel;
+
+mod support;
+
+/// A small scenario whose sensors make what cpu-small reads (cheap audio), with near goals and
+/// a short step limit, training VIENNA-MT on four slots.
+fn scenario_text(train: &str) -> String {
+    format!(
+        r#"
+name = "training-test"
+seed = 11
+
+[world]
+train_scenes = 2
+val_unseen_scenes = 1
+
+[rules]
+max_steps = 10
+
+[episodes.image_goal_distance]
+min = 1.0
+max = 4.0
+
+[episodes.audio_goal_distance]
+min = 1.0
+max = 4.0
+
+[episodes.object_goal_distance]
+min = 1.0
+max = 4.0
+
+[render]
+rgb_resolution = 32
+depth_resolution = 32
+
+[audio.acoustics]
+ray_count = 100
+image_source_order = 1
+max_duration_seconds = 0.3
+
+[audio.listening]
+response_block_points = 2
+
+[audio.listening.spectrogram]
+n_fft = 124
+window_length = 120
+hop_length = 256
+
+[run]
+parallel_episodes = 8
+
+[train]
+parallel_episodes = 4
+rollout_steps = 6
+{train}
+"#
+    )
+}
+
+/// A fresh directory under the target directory for one test.
+fn scratch(name: &str) -> PathBuf {
+    let directory = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("training-{name}"));
+    let _ = std::fs::remove_dir_all(&directory);
+    std::fs::create_dir_all(&directory).unwrap();
+    directory
+}
+
+/// Writes the scenario into `directory` and returns its path.
+fn write_scenario(directory: &Path, train: &str) -> PathBuf {
+    let path = directory.join("scenario.toml");
+    std::fs::write(&path, scenario_text(train)).unwrap();
+    path
+}
+
+fn train_command(scenario: &Path, output: &Path, resume: bool, threads: &str) -> Command {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_vxn-engine"));
+    command
+        .args(["train", scenario.to_str().unwrap(), "--output"])
+        .arg(output)
+        .env("RAYON_NUM_THREADS", threads);
+    if resume {
+        command.arg("--resume");
+    }
+    command
+}
+
+fn train(scenario: &Path, output: &Path, resume: bool, threads: &str) -> Output {
+    train_command(scenario, output, resume, threads)
+        .output()
+        .unwrap()
+}
+
+fn assert_success(output: &Output) {
+    assert!(
+        output.status.success(),
+        "stdout: {}\nstderr: {}",
+        String::from_utf8_lossy(&output.stdout),
+        String::from_utf8_lossy(&output.stderr)
+    );
+}
+
+/// Exit code 1 and a message containing every one of `expected`.
+fn assert_fails_saying(output: &Output, expected: &[&str]) {
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(1), "stderr: {stderr}");
+    for text in expected {
+        assert!(stderr.contains(text), "{text:?} missing from: {stderr}");
+    }
+}
+
+/// Every parameter of the model at `path`, bit for bit, in name order.
+fn parameter_bits(path: &Path) -> Vec<(String, Vec<u32>)> {
+    let model = NavigationModel::load(path, &Device::Cpu).unwrap();
+    model
+        .variables()
+        .into_iter()
+        .map(|(name, var)| {
+            let values = var.as_tensor().flatten_all().unwrap().to_vec1::<f32>().unwrap();
+            (name, values.into_iter().map(f32::to_bits).collect())
+        })
+        .collect()
+}
+
+const RESUMABLE: &str = "updates = 4\ncheckpoint_every = 2\nevaluation_every = 4\nevaluation_episodes = 2";
+
+#[test]
+fn a_killed_and_resumed_run_ends_with_the_parameters_of_an_uninterrupted_one() {
+    let directory = scratch("resume");
+    let scenario = write_scenario(&directory, RESUMABLE);
+    let whole = directory.join("whole");
+    assert_success(&train(&scenario, &whole, false, "1"));
+    let final_model = |output: &Path| output.join("checkpoints/update-000004/model.safetensors");
+    let reference = parameter_bits(&final_model(&whole));
+
+    // Every output is there and complete.
+    let metrics = std::fs::read_to_string(whole.join("metrics.jsonl")).unwrap();
+    let records: Vec<serde_json::Value> = metrics
+        .lines()
+        .map(|line| serde_json::from_str(line).unwrap())
+        .collect();
+    assert_eq!(records.len(), 4);
+    assert_eq!(records[3]["frames"], 4 * 4 * 6);
+    assert!(records[3]["evaluation"].is_object(), "{}", records[3]);
+    for record in &records {
+        assert!(record["replay_error"].as_f64().unwrap() <= 1e-4, "{record}");
+    }
+    assert!(image::open(whole.join("curves.png")).is_ok());
+    assert!(whole.join("checkpoints/best/evaluation.json").is_file());
+    assert!(whole.join("checkpoints/best/model.safetensors").is_file());
+    assert!(whole.join("checkpoints/update-000002/optimizer.safetensors").is_file());
+
+    // Killed once the first checkpoint exists, then resumed, on two threads.
+    let killed = directory.join("killed");
+    let mut child = train_command(&scenario, &killed, false, "2")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    while !killed.join("checkpoints/update-000002/trainer.json").exists() {
+        assert!(
+            started.elapsed() < Duration::from_secs(600),
+            "no checkpoint appeared"
+        );
+        if child.try_wait().unwrap().is_some() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let again = train(&scenario, &killed, false, "2");
+    assert_fails_saying(&again, &["already holds a training run", "--resume"]);
+    assert_success(&train(&scenario, &killed, true, "2"));
+    assert!(
+        parameter_bits(&final_model(&killed)) == reference,
+        "the resumed run's parameters differ from the uninterrupted run's"
+    );
+    let resumed_metrics = std::fs::read_to_string(killed.join("metrics.jsonl")).unwrap();
+    assert_eq!(resumed_metrics.lines().count(), 4);
+}
+
+#[test]
+fn bad_input_fails_clearly_and_overwrites_nothing() {
+    let directory = scratch("bad-input");
+    let scenario = write_scenario(&directory, "updates = 2\ncheckpoint_every = 1\nevaluation_every = 0");
+
+    // Nothing to resume.
+    let empty = directory.join("empty");
+    assert_fails_saying(
+        &train(&scenario, &empty, true, "2"),
+        &["--resume", "no complete checkpoint"],
+    );
+
+    // A corrupt checkpoint: the error names the file, and the run's files are left as they were.
+    let corrupt = directory.join("corrupt");
+    assert_success(&train(&scenario, &corrupt, false, "2"));
+    let model = corrupt.join("checkpoints/update-000002/model.safetensors");
+    std::fs::write(&model, b"not a safetensors file").unwrap();
+    let metrics_before = std::fs::read(corrupt.join("metrics.jsonl")).unwrap();
+    assert_fails_saying(
+        &train(&scenario, &corrupt, true, "2"),
+        &["update-000002/model.safetensors"],
+    );
+    assert_eq!(std::fs::read(corrupt.join("metrics.jsonl")).unwrap(), metrics_before);
+
+    // An init model whose sensors the scenario does not make (no [audio] table here).
+    let good_model = corrupt.join("checkpoints/update-000001/model.safetensors");
+    let no_audio = directory.join("no-audio.toml");
+    let text = scenario_text(&format!(
+        "updates = 1\nevaluation_every = 0\ninit = \"checkpoint:{}\"",
+        good_model.display()
+    ));
+    let without_audio: String = text
+        .split("\n[")
+        .filter(|table| !table.starts_with("audio"))
+        .collect::<Vec<_>>()
+        .join("\n[");
+    std::fs::write(&no_audio, without_audio).unwrap();
+    assert_fails_saying(
+        &train(&no_audio, &directory.join("init"), false, "2"),
+        &["no-audio.toml", "[audio]"],
+    );
+    assert!(!directory.join("init").join("metrics.jsonl").exists());
+
+    // A value out of range names the file, the line and the key.
+    let bad = write_scenario(&scratch("bad-range"), "rollout_steps = 0");
+    assert_fails_saying(
+        &train(&bad, &directory.join("range"), false, "2"),
+        &["scenario.toml", "train.rollout_steps"],
+    );
+}
