@@ -2,6 +2,7 @@
 
 pub mod cli;
 pub mod commands;
+pub mod curves;
 pub mod dataset;
 pub mod episode_sets;
 #[cfg(test)]
