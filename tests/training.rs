@@ -234,9 +234,9 @@ fn bad_input_fails_clearly_and_overwrites_nothing() {
     assert!(!directory.join("init").join("metrics.jsonl").exists());
 
     // A value out of range names the file, the line and the key.
-    let bad = write_scenario(&scratch("bad-range"), "rollout_steps = 0");
+    let bad = write_scenario(&scratch("bad-range"), "epochs = 0");
     assert_fails_saying(
         &train(&bad, &directory.join("range"), false, "2"),
-        &["scenario.toml", "train.rollout_steps"],
+        &["scenario.toml", "line 47", "train.epochs"],
     );
 }

@@ -11,7 +11,7 @@ use vxn_components::Task;
 
 use crate::architecture::{Architecture, Preset};
 use crate::heads::PolicyOutput;
-use crate::inputs::{EpisodeInputs, ObservationLayout, SegmentInputs, StepInputs};
+use crate::inputs::{EpisodeInputs, ObservationLayout, SegmentInputs, StepInputs, Targets};
 use crate::nn::seeded_var_builder;
 use crate::perception::PerceptionConfig;
 use crate::seq2seq::{Seq2Seq, Seq2SeqConfig, Seq2SeqState};
@@ -216,6 +216,28 @@ impl NavigationModel {
         match &self.network {
             Network::Vienna(network) => network.forward_episodes(inputs),
             Network::Seq2Seq(network) => network.forward_episodes(inputs),
+        }
+    }
+
+    /// Recomputes the memory of `slots` from their episodes' targets and history entries under
+    /// the current weights (see [`Vienna::rebuild_memory`]).
+    pub fn rebuild_memory(
+        &self,
+        state: &mut ModelState,
+        slots: &[usize],
+        targets: &Targets,
+        entries: &[Tensor],
+    ) -> AgentResult<()> {
+        match (&self.network, state) {
+            (Network::Vienna(network), ModelState::Vienna(state)) => {
+                network.rebuild_memory(state, slots, targets, entries)
+            }
+            (Network::Seq2Seq(network), ModelState::Seq2Seq(state)) => {
+                network.rebuild_memory(state, slots, targets, entries)
+            }
+            _ => Err(AgentError::Input(
+                "the state belongs to another architecture".into(),
+            )),
         }
     }
 

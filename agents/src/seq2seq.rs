@@ -10,7 +10,7 @@ use vxn_components::{ACTION_COUNT, SUB_VIEW_COUNT, Task};
 use crate::architecture::Preset;
 use crate::heads::{ActionHead, PolicyOutput, ValueHead};
 use crate::inputs::{
-    EpisodeInputs, JoinedHistory, SegmentInputs, StepInputs, check_episode_inputs,
+    EpisodeInputs, JoinedHistory, SegmentInputs, StepInputs, Targets, check_episode_inputs,
     check_step_inputs,
 };
 use crate::perception::{
@@ -230,6 +230,53 @@ impl Seq2Seq {
             values,
             history_entries: input,
         })
+    }
+
+    /// Recomputes the memory of `slots` (each continuing its episode) from the episode's target
+    /// (`targets`, one per slot in order) and the LSTM inputs of its steps so far, `entries[i]`
+    /// `[steps, 3d]`, under the current weights (see
+    /// [`crate::vienna::Vienna::rebuild_memory`]).
+    pub fn rebuild_memory(
+        &self,
+        state: &mut Seq2SeqState,
+        slots: &[usize],
+        targets: &Targets,
+        entries: &[Tensor],
+    ) -> AgentResult<()> {
+        if targets.tasks.len() != slots.len() || entries.len() != slots.len() {
+            return Err(AgentError::Input(format!(
+                "{} slots, {} targets and {} entry sequences to rebuild",
+                slots.len(),
+                targets.tasks.len(),
+                entries.len()
+            )));
+        }
+        let d = state.width;
+        let embedding = self
+            .target_description
+            .forward(targets, &self.intra_modal_encoders)?;
+        let means = embedding.mean.flatten_all()?.to_vec1::<f32>()?;
+        for (index, (&slot, entries)) in slots.iter().zip(entries).enumerate() {
+            let states = self.planner.seq(&entries.unsqueeze(0)?)?;
+            let (hidden, cell) = match states.last() {
+                Some(last) => (
+                    last.h().flatten_all()?.to_vec1::<f32>()?,
+                    last.c().flatten_all()?.to_vec1::<f32>()?,
+                ),
+                None => (vec![0.0; d], vec![0.0; d]),
+            };
+            let memory = state
+                .slots
+                .get_mut(slot)
+                .ok_or_else(|| AgentError::Input(format!("slot {slot} is out of range")))?;
+            *memory = Seq2SeqMemory {
+                task: Some(targets.tasks[index]),
+                target_mean: means[index * d..(index + 1) * d].to_vec(),
+                hidden,
+                cell,
+            };
+        }
+        Ok(())
     }
 
     fn device(&self) -> Device {

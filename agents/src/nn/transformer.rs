@@ -122,6 +122,12 @@ impl DecoderLayer {
 
     /// One step: queries `[rows, n, width]`; `memory` `[rows, width]` is each row's newest
     /// memory token, appended to the row's cache before the queries attend over it.
+    /// Appends one memory token per row (`[rows, width]`) to the rows' caches, as
+    /// [`Self::forward_cached`] does before attending.
+    pub fn extend_memory(&self, memory: &Tensor, caches: &mut [&mut KeyValueCache]) -> Result<()> {
+        self.cross_attention.extend_caches(memory, caches)
+    }
+
     pub fn forward_cached(
         &self,
         queries: &Tensor,
@@ -130,7 +136,7 @@ impl DecoderLayer {
     ) -> Result<Tensor> {
         let normalised = self.self_attention_norm.forward_inference(queries)?;
         let queries = (queries + self.self_attention.forward_within_rows(&normalised)?)?;
-        self.cross_attention.extend_caches(memory, caches)?;
+        self.extend_memory(memory, caches)?;
         let normalised = self.cross_attention_norm.forward_inference(&queries)?;
         let queries = (&queries + self.cross_attention.forward_cached(&normalised, caches)?)?;
         &queries

@@ -8,7 +8,7 @@ use super::advantages::{StepEnd, generalized_advantages};
 use super::ppo_loss::{PpoLossConfig, PpoRows, entropy, log_probabilities, ppo_loss};
 use super::rollout::{RecordedStep, Rollout, Segment, SegmentBatch};
 use super::training_config::{Algorithm, TrainingConfig};
-use crate::inputs::{NO_PREVIOUS_ACTION, Target};
+use crate::inputs::{NO_PREVIOUS_ACTION, Target, Targets};
 use crate::model::{ModelState, NavigationModel};
 use crate::neural_policy::step_rows;
 use crate::{AgentError, AgentResult, OraclePolicy, PolicyBatch, SegmentInputs, SlotObservations};
@@ -89,6 +89,52 @@ impl Learner {
             crate::ModelConfig::Vienna(config) => config.perception.hidden_size,
             crate::ModelConfig::Seq2Seq(config) => 3 * config.perception.hidden_size,
         }
+    }
+
+    /// Empties the rollout and rebuilds the memory of every episode that goes on into the next
+    /// one under the updated weights, so that the next rollout acts with the memory its update
+    /// will replay.
+    fn continue_episodes(&mut self) -> AgentResult<()> {
+        let width = self.width();
+        let continuing: Vec<usize> = match self.rollout.steps.last() {
+            Some(last) => (0..self.slots.len())
+                .filter(|&row| last.ends.get(row) == Some(&StepEnd::Continues))
+                .collect(),
+            None => Vec::new(),
+        };
+        self.rollout.clear(self.slots.len());
+        if continuing.is_empty() {
+            return Ok(());
+        }
+        let slots: Vec<usize> = continuing.iter().map(|&row| self.slots[row]).collect();
+        let targets = continuing
+            .iter()
+            .map(|&row| {
+                self.targets[row].as_ref().ok_or_else(|| {
+                    AgentError::Input(format!("slot {} continues no episode", self.slots[row]))
+                })
+            })
+            .collect::<AgentResult<Vec<&Target>>>()?;
+        let perception = self.model.config().perception();
+        let targets = Targets::from_targets(
+            &targets,
+            &perception.observations,
+            perception.language.instruction_tokens,
+            self.model.device(),
+        )?;
+        let entries = continuing
+            .iter()
+            .map(|&row| {
+                let history = &self.history[row];
+                Ok(Tensor::from_slice(
+                    history,
+                    (history.len() / width, width),
+                    self.model.device(),
+                )?)
+            })
+            .collect::<AgentResult<Vec<_>>>()?;
+        self.model
+            .rebuild_memory(&mut self.state, &slots, &targets, &entries)
     }
 
     /// Forgets every episode (at a restart of all slots' episodes).
@@ -450,8 +496,7 @@ impl Trainer {
             weight_sum += weight;
             accumulate(&mut total, &statistics, weight);
             replay_error = replay_error.max(statistics.replay_error);
-            let rows = learner.slots.len();
-            learner.rollout.clear(rows);
+            learner.continue_episodes()?;
         }
         scale(&mut total, 1.0 / weight_sum);
         total.replay_error = replay_error;
@@ -851,16 +896,16 @@ mod tests {
         statistics
     }
 
-    /// With parameters that do not change (learning rate and weight decay 0), the update's
-    /// forward pass over segments — episodes that began in an earlier rollout continuing its
-    /// stored history entries included — replays the rollout's log-probabilities and values.
+    /// The update's first forward pass over segments — episodes that began in an earlier
+    /// rollout, continuing their stored history entries, included — replays the rollout's
+    /// log-probabilities and values, also after earlier updates changed the parameters (the
+    /// memory of continuing episodes is rebuilt under the new ones).
     #[test]
     fn the_update_replays_the_rollouts_log_probabilities_across_rollouts() {
         let config = TrainingConfig {
             rollout_steps: 6,
             minibatches: 1,
-            learning_rate: 0.0,
-            weight_decay: 0.0,
+            learning_rate: 1e-3,
             ..TrainingConfig::default()
         };
         let statistics = train(config, 3, &[&[2], &[], &[8, 13], &[4, 9]]);

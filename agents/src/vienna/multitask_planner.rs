@@ -84,6 +84,28 @@ impl MultitaskPlanner {
         self.output_norm.forward(&context)
     }
 
+    /// Appends each row's newest history token `[rows, d]` to the caches of every layer the
+    /// row passes (row `r` of task `tasks[r]`), without computing the context.
+    pub fn extend_memory(
+        &self,
+        history: &Tensor,
+        tasks: &[Task],
+        caches: &mut [&mut [KeyValueCache]],
+    ) -> Result<()> {
+        for (index, layer) in self.shared.iter().enumerate() {
+            let mut layer_caches: Vec<&mut KeyValueCache> =
+                caches.iter_mut().map(|row| &mut row[index]).collect();
+            layer.extend_memory(history, &mut layer_caches)?;
+        }
+        for (row, (caches, &task)) in caches.iter_mut().zip(tasks).enumerate() {
+            let token = history.narrow(0, row, 1)?;
+            for (offset, layer) in self.private_layers(task)?.iter().enumerate() {
+                layer.extend_memory(&token, &mut [&mut caches[self.shared.len() + offset]])?;
+            }
+        }
+        Ok(())
+    }
+
     /// One step: queries `[rows, N, d]`, each row's newest history token `[rows, d]`, row `r`
     /// of task `tasks[r]` with one cache per layer in `caches[r]` → `C_t` `[rows, N, d]`.
     pub fn forward_cached(

@@ -14,7 +14,7 @@ use super::target_parser::TargetParser;
 use super::vienna_config::ViennaConfig;
 use crate::heads::{ActionHead, PolicyOutput, ValueHead};
 use crate::inputs::{
-    EpisodeInputs, JoinedHistory, SegmentInputs, StepInputs, check_episode_inputs,
+    EpisodeInputs, JoinedHistory, SegmentInputs, StepInputs, Targets, check_episode_inputs,
     check_step_inputs,
 };
 use crate::nn::{KeyValueCache, attend};
@@ -243,6 +243,95 @@ impl Vienna {
             values,
             history_entries: tokens,
         })
+    }
+
+    /// Recomputes the memory of `slots` (each continuing its episode) from the episode's target
+    /// (`targets`, one per slot in order) and the navigation tokens of its steps so far,
+    /// `tokens[i]` `[steps, d]`, under the current weights: the memory the step path would hold
+    /// had these weights parsed the target and made every step. A training run does this after
+    /// each update, so that the next rollout acts with the memory its own update replays
+    /// ([`Self::forward_segments`] over the same tokens).
+    pub fn rebuild_memory(
+        &self,
+        state: &mut ViennaState,
+        slots: &[usize],
+        targets: &Targets,
+        tokens: &[Tensor],
+    ) -> AgentResult<()> {
+        if targets.tasks.len() != slots.len() || tokens.len() != slots.len() {
+            return Err(AgentError::Input(format!(
+                "{} slots, {} targets and {} token sequences to rebuild",
+                slots.len(),
+                targets.tasks.len(),
+                tokens.len()
+            )));
+        }
+        let lengths: Vec<usize> = tokens
+            .iter()
+            .map(|tokens| tokens.dim(0))
+            .collect::<Result<_>>()?;
+        let d = self.config.perception.hidden_size;
+        let embedding = self
+            .target_parser
+            .embed_targets(targets, &self.intra_modal_encoders)?;
+        let normalised = self
+            .target_parser
+            .normalise_targets(&embedding.tokens)?
+            .flatten_all()?
+            .to_vec1::<f32>()?;
+        let means = embedding.mean.flatten_all()?.to_vec1::<f32>()?;
+        let per_slot = normalised.len() / slots.len().max(1);
+        for (index, &slot) in slots.iter().enumerate() {
+            let memory = state
+                .slots
+                .get_mut(slot)
+                .ok_or_else(|| AgentError::Input(format!("slot {slot} is out of range")))?;
+            memory.reset(
+                targets.tasks[index],
+                &means[index * d..(index + 1) * d],
+                &normalised[index * per_slot..(index + 1) * per_slot],
+                self.episodic_history_encoder.depth(),
+                self.multitask_planner.depth(),
+            );
+        }
+        let longest = lengths.iter().copied().max().unwrap_or(0);
+        for step in 0..longest {
+            let rows: Vec<usize> = (0..slots.len()).filter(|&row| lengths[row] > step).collect();
+            let step_tokens = Tensor::stack(
+                &rows
+                    .iter()
+                    .map(|&row| tokens[row].get(step))
+                    .collect::<Result<Vec<_>>>()?,
+                0,
+            )?;
+            let row_slots: Vec<usize> = rows.iter().map(|&row| slots[row]).collect();
+            let mut memories = state.rows_mut(&row_slots);
+            let tasks: Vec<Task> = memories
+                .iter()
+                .map(|memory| memory.task.unwrap_or(Task::ImageGoal))
+                .collect();
+            let mut history_caches: Vec<&mut [KeyValueCache]> = memories
+                .iter_mut()
+                .map(|memory| memory.history_caches.as_mut_slice())
+                .collect();
+            let history = self
+                .episodic_history_encoder
+                .forward_cached(&step_tokens, &mut history_caches)?;
+            let mut planner_caches: Vec<&mut [KeyValueCache]> = memories
+                .iter_mut()
+                .map(|memory| memory.planner_caches.as_mut_slice())
+                .collect();
+            self.multitask_planner
+                .extend_memory(&history, &tasks, &mut planner_caches)?;
+            let newest = history.flatten_all()?.to_vec1::<f32>()?;
+            for (memory, token) in memories.iter_mut().zip(newest.chunks_exact(d)) {
+                for (sum, value) in memory.history_sum.iter_mut().zip(token) {
+                    *sum += value;
+                }
+                memory.steps += 1;
+            }
+        }
+        Ok(())
     }
 
     fn device(&self) -> Device {
