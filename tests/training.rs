@@ -125,13 +125,19 @@ fn parameter_bits(path: &Path) -> Vec<(String, Vec<u32>)> {
         .variables()
         .into_iter()
         .map(|(name, var)| {
-            let values = var.as_tensor().flatten_all().unwrap().to_vec1::<f32>().unwrap();
+            let values = var
+                .as_tensor()
+                .flatten_all()
+                .unwrap()
+                .to_vec1::<f32>()
+                .unwrap();
             (name, values.into_iter().map(f32::to_bits).collect())
         })
         .collect()
 }
 
-const RESUMABLE: &str = "updates = 4\ncheckpoint_every = 2\nevaluation_every = 4\nevaluation_episodes = 2";
+const RESUMABLE: &str =
+    "updates = 4\ncheckpoint_every = 2\nevaluation_every = 4\nevaluation_episodes = 2";
 
 #[test]
 fn a_killed_and_resumed_run_ends_with_the_parameters_of_an_uninterrupted_one() {
@@ -157,7 +163,11 @@ fn a_killed_and_resumed_run_ends_with_the_parameters_of_an_uninterrupted_one() {
     assert!(image::open(whole.join("curves.png")).is_ok());
     assert!(whole.join("checkpoints/best/evaluation.json").is_file());
     assert!(whole.join("checkpoints/best/model.safetensors").is_file());
-    assert!(whole.join("checkpoints/update-000002/optimizer.safetensors").is_file());
+    assert!(
+        whole
+            .join("checkpoints/update-000002/optimizer.safetensors")
+            .is_file()
+    );
 
     // Killed once the first checkpoint exists, then resumed, on two threads.
     let killed = directory.join("killed");
@@ -167,7 +177,10 @@ fn a_killed_and_resumed_run_ends_with_the_parameters_of_an_uninterrupted_one() {
         .spawn()
         .unwrap();
     let started = Instant::now();
-    while !killed.join("checkpoints/update-000002/trainer.json").exists() {
+    while !killed
+        .join("checkpoints/update-000002/trainer.json")
+        .exists()
+    {
         assert!(
             started.elapsed() < Duration::from_secs(600),
             "no checkpoint appeared"
@@ -193,7 +206,10 @@ fn a_killed_and_resumed_run_ends_with_the_parameters_of_an_uninterrupted_one() {
 #[test]
 fn bad_input_fails_clearly_and_overwrites_nothing() {
     let directory = scratch("bad-input");
-    let scenario = write_scenario(&directory, "updates = 2\ncheckpoint_every = 1\nevaluation_every = 0");
+    let scenario = write_scenario(
+        &directory,
+        "updates = 2\ncheckpoint_every = 1\nevaluation_every = 0",
+    );
 
     // Nothing to resume.
     let empty = directory.join("empty");
@@ -212,7 +228,10 @@ fn bad_input_fails_clearly_and_overwrites_nothing() {
         &train(&scenario, &corrupt, true, "2"),
         &["update-000002/model.safetensors"],
     );
-    assert_eq!(std::fs::read(corrupt.join("metrics.jsonl")).unwrap(), metrics_before);
+    assert_eq!(
+        std::fs::read(corrupt.join("metrics.jsonl")).unwrap(),
+        metrics_before
+    );
 
     // An init model whose sensors the scenario does not make (no [audio] table here).
     let good_model = corrupt.join("checkpoints/update-000001/model.safetensors");

@@ -5,6 +5,7 @@ use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use vxn_components::{ObjectCategory, Task};
 
+use crate::PolicyOutput;
 use crate::inputs::{
     ImageSize, NO_PREVIOUS_ACTION, ObservationLayout, Observations, SpectrogramSize, Target,
     Targets,
@@ -13,7 +14,6 @@ use crate::perception::{
     EncoderConfig, ImageBackboneConfig, LanguageConfig, Modalities, PerceptionConfig,
     TargetEmbeddingVariant, conv,
 };
-use crate::PolicyOutput;
 use crate::vienna::ViennaConfig;
 
 /// A tiny perception: d = 16, 16² RGB-D, 8×8 spectrograms, a 2×2 token grid, N_L = 6.
@@ -310,7 +310,13 @@ pub fn check_segments_continue_steps(
     };
     let own = |tensor: &Tensor| -> Tensor {
         let rows: Vec<Tensor> = (0..episodes)
-            .map(|episode| tensor.get(episode).unwrap().narrow(0, starts[episode], length).unwrap())
+            .map(|episode| {
+                tensor
+                    .get(episode)
+                    .unwrap()
+                    .narrow(0, starts[episode], length)
+                    .unwrap()
+            })
             .collect();
         Tensor::stack(&rows, 0).unwrap()
     };

@@ -424,7 +424,10 @@ mod tests {
             "{error}"
         );
         assert_eq!(error.location.map(|(line, _)| line), Some(3), "{error}");
-        assert!(error.to_string().contains("multiple of the 4 tasks"), "{error}");
+        assert!(
+            error.to_string().contains("multiple of the 4 tasks"),
+            "{error}"
+        );
     }
 
     #[test]

@@ -4,8 +4,7 @@
 use rayon::prelude::*;
 use vxn_agents::Policy;
 use vxn_components::{
-    AgentBody, ConfigError, EpisodeOutcome, EpisodeSlot, RewardWeights, StepReward, Task,
-    TaskRules,
+    AgentBody, ConfigError, EpisodeOutcome, EpisodeSlot, RewardWeights, StepReward, Task, TaskRules,
 };
 use vxn_systems::acoustics::{AudioObservations, AudioPlugin, AudioSetupError, AudioWorld};
 use vxn_systems::episodes::{

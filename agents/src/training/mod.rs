@@ -5,6 +5,8 @@
 
 mod adamw;
 mod advantages;
+#[cfg(test)]
+mod learning_tests;
 mod ppo_loss;
 mod rollout;
 mod trainer;

@@ -2,8 +2,8 @@ use candle_core::{Device, Tensor};
 use vxn_components::Task;
 
 use super::advantages::StepEnd;
-use crate::inputs::{ObservationLayout, Observations, Target, Targets};
 use crate::AgentResult;
+use crate::inputs::{ObservationLayout, Observations, Target, Targets};
 
 /// What a learner recorded for its rows in one step: the inputs the model read (observations of
 /// the modalities it reads, previous actions), what it did (the executed action,
@@ -127,7 +127,11 @@ impl SegmentBatch {
         instruction_tokens: usize,
         device: &Device,
     ) -> AgentResult<Self> {
-        let length = segments.iter().map(|segment| segment.steps).max().unwrap_or(0);
+        let length = segments
+            .iter()
+            .map(|segment| segment.steps)
+            .max()
+            .unwrap_or(0);
         let first = &rollout.steps[0];
         let rows = first.previous_actions.len();
         let mut positions = Vec::new();
@@ -155,7 +159,11 @@ impl SegmentBatch {
             }
         }
         let shape = |dims: &[usize]| -> Vec<usize> {
-            [segments.len(), length].iter().chain(dims).copied().collect()
+            [segments.len(), length]
+                .iter()
+                .chain(dims)
+                .copied()
+                .collect()
         };
         let tensor_of = |values: Vec<f32>, dims: &[usize]| -> AgentResult<Option<Tensor>> {
             Ok((!values.is_empty())
@@ -173,11 +181,7 @@ impl SegmentBatch {
         Ok(Self {
             tasks: segments.iter().map(|segment| segment.task).collect(),
             observations,
-            previous_actions: Tensor::from_vec(
-                previous_actions,
-                (segments.len(), length),
-                device,
-            )?,
+            previous_actions: Tensor::from_vec(previous_actions, (segments.len(), length), device)?,
             targets: Targets::from_targets(&targets, layout, instruction_tokens, device)?,
             earlier: segments
                 .iter()

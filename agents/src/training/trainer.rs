@@ -362,7 +362,9 @@ impl Trainer {
                 let forced = imitation && random.random::<f64>() < teacher_forcing;
                 let executed = if forced { oracle_action } else { sampled };
                 recorded.actions.push(executed);
-                recorded.log_probs.push(log_softmax_at(&logits[row], executed));
+                recorded
+                    .log_probs
+                    .push(log_softmax_at(&logits[row], executed));
                 if imitation {
                     recorded.oracle_actions.push(oracle_action);
                 }
@@ -407,9 +409,9 @@ impl Trainer {
                 ));
             }
             for (row, &slot) in learner.slots.iter().enumerate() {
-                let outcome = outcomes.get(slot).ok_or_else(|| {
-                    AgentError::Input(format!("no outcome for slot {slot}"))
-                })?;
+                let outcome = outcomes
+                    .get(slot)
+                    .ok_or_else(|| AgentError::Input(format!("no outcome for slot {slot}")))?;
                 step.rewards.push(outcome.reward);
                 step.ends.push(if !outcome.ended {
                     StepEnd::Continues
@@ -685,7 +687,12 @@ fn row_advantages(
     }
     if config.normalize_advantages {
         let count = (steps * rows) as f64;
-        let mean = advantages.iter().flatten().map(|&a| f64::from(a)).sum::<f64>() / count;
+        let mean = advantages
+            .iter()
+            .flatten()
+            .map(|&a| f64::from(a))
+            .sum::<f64>()
+            / count;
         let variance = advantages
             .iter()
             .flatten()
@@ -717,13 +724,28 @@ fn copy_observations(
         }
     }
     if modalities.rgb {
-        gather(observations.rgb, layout.rgb_values(), rows, &mut recorded.rgb);
+        gather(
+            observations.rgb,
+            layout.rgb_values(),
+            rows,
+            &mut recorded.rgb,
+        );
     }
     if modalities.depth {
-        gather(observations.depth, layout.depth_values(), rows, &mut recorded.depth);
+        gather(
+            observations.depth,
+            layout.depth_values(),
+            rows,
+            &mut recorded.depth,
+        );
     }
     if modalities.audio {
-        gather(observations.audio, layout.audio_values(), rows, &mut recorded.audio);
+        gather(
+            observations.audio,
+            layout.audio_values(),
+            rows,
+            &mut recorded.audio,
+        );
     }
 }
 
@@ -808,11 +830,17 @@ mod tests {
     }
 
     impl RandomWorld {
-        fn buffers(&mut self, model: &NavigationModel, slots: usize) -> (Vec<u8>, Vec<f32>, Vec<f32>) {
+        fn buffers(
+            &mut self,
+            model: &NavigationModel,
+            slots: usize,
+        ) -> (Vec<u8>, Vec<f32>, Vec<f32>) {
             let layout = model.observation_layout();
             let stream = &mut self.stream;
             (
-                (0..slots * layout.rgb_values()).map(|_| stream.random()).collect(),
+                (0..slots * layout.rgb_values())
+                    .map(|_| stream.random())
+                    .collect(),
                 (0..slots * layout.depth_values())
                     .map(|_| stream.random_range(0.0..10.0))
                     .collect(),
@@ -868,8 +896,7 @@ mod tests {
                 let outcomes: Vec<SlotOutcome> = (0..slots)
                     .map(|slot| SlotOutcome {
                         reward: world.stream.random_range(-1.0..1.0),
-                        ended: ends[slot].contains(&world.steps)
-                            || actions[slot] == Action::STOP,
+                        ended: ends[slot].contains(&world.steps) || actions[slot] == Action::STOP,
                     })
                     .collect();
                 world.starts = outcomes.iter().map(|outcome| outcome.ended).collect();

@@ -24,7 +24,9 @@ impl FromStr for Algorithm {
         match text {
             "mdppo" => Ok(Algorithm::Mdppo),
             "imitation" => Ok(Algorithm::Imitation),
-            _ => Err(format!("expected \"mdppo\" or \"imitation\", found {text:?}")),
+            _ => Err(format!(
+                "expected \"mdppo\" or \"imitation\", found {text:?}"
+            )),
         }
     }
 }
@@ -93,16 +95,18 @@ impl TryFrom<String> for InitialWeights {
     type Error = String;
 
     fn try_from(text: String) -> Result<Self, String> {
-        let paths = text.strip_prefix("checkpoint:").ok_or_else(|| {
-            format!("expected \"checkpoint:PATH[,PATH...]\", found {text:?}")
-        })?;
+        let paths = text
+            .strip_prefix("checkpoint:")
+            .ok_or_else(|| format!("expected \"checkpoint:PATH[,PATH...]\", found {text:?}"))?;
         let checkpoints: Vec<PathBuf> = paths
             .split(',')
             .filter(|path| !path.is_empty())
             .map(PathBuf::from)
             .collect();
         if checkpoints.is_empty() {
-            return Err(format!("expected a path after \"checkpoint:\", found {text:?}"));
+            return Err(format!(
+                "expected a path after \"checkpoint:\", found {text:?}"
+            ));
         }
         Ok(Self { checkpoints })
     }
@@ -135,6 +139,9 @@ pub struct TrainingConfig {
     pub tasks: Vec<Task>,
     /// Episode slots stepped at once; a multiple of the number of tasks.
     pub parallel_episodes: u32,
+    /// Every slot repeats its first training episode: a check that the model can fit a fixed
+    /// set of episodes (an overfitting test), not a way to train an agent.
+    pub repeat_episodes: bool,
     /// Updates to run; each follows one rollout of `rollout_steps` steps of every slot.
     pub updates: u64,
     pub rollout_steps: usize,
@@ -184,6 +191,7 @@ impl Default for TrainingConfig {
             init: None,
             tasks: Task::ALL.to_vec(),
             parallel_episodes: 16,
+            repeat_episodes: false,
             updates: 100,
             rollout_steps: 128,
             epochs: 2,
@@ -246,7 +254,12 @@ impl TrainingConfig {
         checks.positive("max_gradient_norm", self.max_gradient_norm);
         checks.number("teacher_forcing", self.teacher_forcing, 0.0, 1.0);
         checks.count("checkpoint_every", self.checkpoint_every, 1, 1 << 40);
-        checks.count("evaluation_episodes", u64::from(self.evaluation_episodes), 1, 1 << 20);
+        checks.count(
+            "evaluation_episodes",
+            u64::from(self.evaluation_episodes),
+            1,
+            1 << 20,
+        );
         checks.finish()
     }
 }
@@ -266,13 +279,10 @@ mod tests {
                 .to_string()
                 .contains("ARCHITECTURE:PRESET")
         );
-        let init = InitialWeights::try_from("checkpoint:a.safetensors,b.safetensors".to_string())
-            .unwrap();
+        let init =
+            InitialWeights::try_from("checkpoint:a.safetensors,b.safetensors".to_string()).unwrap();
         assert_eq!(init.checkpoints.len(), 2);
-        assert_eq!(
-            String::from(init),
-            "checkpoint:a.safetensors,b.safetensors"
-        );
+        assert_eq!(String::from(init), "checkpoint:a.safetensors,b.safetensors");
         assert!(InitialWeights::try_from("a.safetensors".to_string()).is_err());
         assert!(InitialWeights::try_from("checkpoint:".to_string()).is_err());
     }

@@ -133,8 +133,7 @@ impl Vienna {
         let joined = JoinedHistory::new(inputs.earlier, &tokens)?;
         let length = joined.sequences.dim(1)?;
         let history = self.episodic_history_encoder.forward(&joined.sequences)?;
-        let history_mean =
-            running_average(length, history.device())?.broadcast_matmul(&history)?;
+        let history_mean = running_average(length, history.device())?.broadcast_matmul(&history)?;
         let queries = self
             .target_parser
             .forward(&history_mean, &normalised_targets)?;
@@ -296,7 +295,9 @@ impl Vienna {
         }
         let longest = lengths.iter().copied().max().unwrap_or(0);
         for step in 0..longest {
-            let rows: Vec<usize> = (0..slots.len()).filter(|&row| lengths[row] > step).collect();
+            let rows: Vec<usize> = (0..slots.len())
+                .filter(|&row| lengths[row] > step)
+                .collect();
             let step_tokens = Tensor::stack(
                 &rows
                     .iter()

@@ -12,8 +12,8 @@ use candle_core::Device;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 use vxn_agents::training::{
-    Algorithm, InitialWeights, SlotOutcome, TrainedModel, Trainer, TrainingConfig,
-    TrainingPolicy, UpdateStatistics,
+    Algorithm, InitialWeights, SlotOutcome, TrainedModel, Trainer, TrainingConfig, TrainingPolicy,
+    UpdateStatistics,
 };
 use vxn_agents::{NavigationModel, SlotObservations};
 use vxn_components::{Split, Task, stream_seed};
@@ -21,7 +21,9 @@ use vxn_systems::episodes::{EpisodeQueue, EpisodeSource};
 use vxn_systems::metrics::TaskSplitResult;
 
 use crate::curves::{Panel, Series, draw_panels};
-use crate::episode_sets::{evaluation_episodes, prepare_episodes};
+use crate::episode_sets::{
+    evaluation_episodes, prepare_episodes, repeating_each_slot, training_source,
+};
 use crate::output::write_atomically;
 use crate::policy_choice::{PolicyChoice, Sensors, check_sensors};
 use crate::scenario::Scenario;
@@ -151,7 +153,8 @@ pub fn train(path: &Path, overrides: TrainOverrides) -> anyhow::Result<()> {
         } else {
             format!("checkpoint:{init}")
         };
-        config.init = Some(InitialWeights::try_from(text).map_err(|message| anyhow!("--init: {message}"))?);
+        config.init =
+            Some(InitialWeights::try_from(text).map_err(|message| anyhow!("--init: {message}"))?);
     }
     let config = config.clone();
     let resume = overrides.resume;
@@ -195,7 +198,10 @@ pub fn train(path: &Path, overrides: TrainOverrides) -> anyhow::Result<()> {
     };
     for model in &models {
         check_sensors(model, sensors).map_err(|message| {
-            anyhow!("{}: the trained model does not fit: {message}", path.display())
+            anyhow!(
+                "{}: the trained model does not fit: {message}",
+                path.display()
+            )
         })?;
     }
     let mut trainer = Trainer::new(config.clone(), models, &slot_tasks, scenario.seed)?;
@@ -216,10 +222,15 @@ pub fn train(path: &Path, overrides: TrainOverrides) -> anyhow::Result<()> {
     let model_names = model_names(&trainer);
     let trainer = Arc::new(Mutex::new(trainer));
     let world = WorldData::build(&scenario)?;
+    let mut episodes = training_source(&scenario, &world, &config.tasks)?;
+    if config.repeat_episodes {
+        episodes = repeating_each_slot(episodes, scenario.seed);
+    }
     let mut engine = Engine::from_scenario(&scenario)
         .world(world)
         .slots(config.parallel_episodes)
         .tasks(&config.tasks)
+        .episodes(episodes)
         .built_policy(Box::new(TrainingPolicy::new(trainer.clone())))
         .build()?;
     std::fs::create_dir_all(&checkpoints)
@@ -374,7 +385,9 @@ impl TrainingRun<'_> {
             .with_context(|| format!("creating {}", partial.display()))?;
         for (learner, name) in trainer.learners().iter().zip(&self.model_names) {
             learner.model().save(partial.join(name))?;
-            learner.optimizer().save(partial.join(optimizer_file(name)))?;
+            learner
+                .optimizer()
+                .save(partial.join(optimizer_file(name)))?;
         }
         let manifest = CheckpointManifest {
             updates: trainer.updates_done(),
@@ -469,7 +482,11 @@ impl TrainingRun<'_> {
         let path = self.output.join("metrics.jsonl");
         write_atomically(&path, lines.as_bytes())
             .with_context(|| format!("writing {}", path.display()))?;
-        draw_panels(&curve_panels(&self.records), 2, &self.output.join("curves.png"))?;
+        draw_panels(
+            &curve_panels(&self.records),
+            2,
+            &self.output.join("curves.png"),
+        )?;
         Ok(())
     }
 }
@@ -798,9 +815,8 @@ fn read_records(path: &Path, updates: u64) -> anyhow::Result<Vec<UpdateRecord>> 
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     let mut records = Vec::new();
     for (index, line) in text.lines().enumerate() {
-        let record: UpdateRecord = serde_json::from_str(line).with_context(|| {
-            format!("{}:{}: not a metrics record", path.display(), index + 1)
-        })?;
+        let record: UpdateRecord = serde_json::from_str(line)
+            .with_context(|| format!("{}:{}: not a metrics record", path.display(), index + 1))?;
         if record.update <= updates {
             records.push(record);
         }
