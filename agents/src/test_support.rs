@@ -347,8 +347,7 @@ pub fn check_segments_continue_steps(
             earlier: &earlier,
         })
         .unwrap();
-    for episode in 0..episodes {
-        let first = starts[episode];
+    for (episode, &first) in starts.iter().enumerate() {
         let logits = stack_steps(&|output| &output.logits, episode, first);
         let values = stack_steps(&|output| &output.values, episode, first);
         let entries = stack_steps(&|output| &output.history_entries, episode, first);

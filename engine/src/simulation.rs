@@ -2,7 +2,7 @@
 //! data, its episodes, a policy and researchers' plugins together into an initialised [`Engine`].
 
 use rayon::prelude::*;
-use vxn_agents::Policy;
+use vxn_agents::{Policy, SlotObservations};
 use vxn_components::{
     AgentBody, ConfigError, EpisodeOutcome, EpisodeSlot, RewardWeights, StepReward, Task, TaskRules,
 };
@@ -314,16 +314,18 @@ impl Engine {
         restart_slots(&mut self.app.world, seed);
     }
 
-    /// The observation buffers the Observe stage left (`None` for a sensor the scenario lacks):
-    /// RGB panoramas, depth panoramas and spectrograms, indexed by slot.
-    pub fn observation_buffers(&self) -> (Option<&[u8]>, Option<&[f32]>, Option<&[f32]>) {
+    /// The observation buffers the Observe stage left, indexed by slot (`None` for a sensor the
+    /// scenario lacks), without targets: what a policy reads of slots that continue their
+    /// episodes.
+    pub fn observation_buffers(&self) -> SlotObservations<'_> {
         let visual = self.app.world.get_resource::<VisualObservations>();
         let audio = self.app.world.get_resource::<AudioObservations>();
-        (
-            visual.map(|visual| visual.panoramas.rgb()),
-            visual.map(|visual| visual.panoramas.depth()),
-            audio.map(|audio| &audio.spectrograms[..]),
-        )
+        SlotObservations {
+            rgb: visual.map(|visual| visual.panoramas.rgb()),
+            depth: visual.map(|visual| visual.panoramas.depth()),
+            audio: audio.map(|audio| &audio.spectrograms[..]),
+            targets: &[],
+        }
     }
 
     /// Seconds spent rendering and hearing observations so far.

@@ -657,13 +657,16 @@ fn update_learner(
     Ok(total)
 }
 
+/// One value per step and row, `[step][row]`.
+type PerStep = Vec<Vec<f32>>;
+
 /// GAE of every row of `rollout`, bootstrapped from `next_values` at its end, as
 /// `[step][row]` advantages (normalised over the rollout when configured) and returns.
 fn row_advantages(
     rollout: &Rollout,
     next_values: &[f32],
     config: &TrainingConfig,
-) -> AgentResult<(Vec<Vec<f32>>, Vec<Vec<f32>>)> {
+) -> AgentResult<(PerStep, PerStep)> {
     let steps = rollout.steps.len();
     let rows = next_values.len();
     let mut advantages = vec![vec![0.0f32; rows]; steps];
@@ -900,10 +903,9 @@ mod tests {
                     })
                     .collect();
                 world.starts = outcomes.iter().map(|outcome| outcome.ended).collect();
-                for slot in 0..slots {
+                for (slot, &task) in tasks.iter().enumerate() {
                     if world.starts[slot] {
-                        world.targets[slot] =
-                            random_target(tasks[slot], &perception, &mut world.stream);
+                        world.targets[slot] = random_target(task, &perception, &mut world.stream);
                     }
                 }
                 trainer.record_outcomes(&outcomes).unwrap();

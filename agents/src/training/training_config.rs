@@ -228,7 +228,9 @@ impl TrainingConfig {
             1,
             1 << 20,
         );
-        if !self.tasks.is_empty() && self.parallel_episodes as usize % self.tasks.len() != 0 {
+        if !self.tasks.is_empty()
+            && !(self.parallel_episodes as usize).is_multiple_of(self.tasks.len())
+        {
             checks.fail(
                 "parallel_episodes",
                 format!(

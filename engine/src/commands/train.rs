@@ -11,11 +11,11 @@ use anyhow::{Context, anyhow, bail};
 use candle_core::Device;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
+use vxn_agents::NavigationModel;
 use vxn_agents::training::{
     Algorithm, InitialWeights, SlotOutcome, TrainedModel, Trainer, TrainingConfig, TrainingPolicy,
     UpdateStatistics,
 };
-use vxn_agents::{NavigationModel, SlotObservations};
 use vxn_components::{Split, Task, stream_seed};
 use vxn_systems::episodes::{EpisodeQueue, EpisodeSource};
 use vxn_systems::metrics::TaskSplitResult;
@@ -333,14 +333,8 @@ impl TrainingRun<'_> {
             }
         }
         let bootstrap_started = Instant::now();
-        let (rgb, depth, audio) = engine.observation_buffers();
         let mut guard = lock(trainer)?;
-        guard.bootstrap(&SlotObservations {
-            rgb,
-            depth,
-            audio,
-            targets: &[],
-        })?;
+        guard.bootstrap(&engine.observation_buffers())?;
         let bootstrap_seconds = bootstrap_started.elapsed().as_secs_f64();
         let rollout_seconds = rollout_started.elapsed().as_secs_f64();
         let update_started = Instant::now();
