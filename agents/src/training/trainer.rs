@@ -84,18 +84,11 @@ impl Learner {
         &self.slots
     }
 
-    fn width(&self) -> usize {
-        match self.model.config() {
-            crate::ModelConfig::Vienna(config) => config.perception.hidden_size,
-            crate::ModelConfig::Seq2Seq(config) => 3 * config.perception.hidden_size,
-        }
-    }
-
     /// Empties the rollout and rebuilds the memory of every episode that goes on into the next
     /// one under the updated weights, so that the next rollout acts with the memory its update
     /// will replay.
     fn continue_episodes(&mut self) -> AgentResult<()> {
-        let width = self.width();
+        let width = history_width(&self.model);
         let continuing: Vec<usize> = match self.rollout.steps.last() {
             Some(last) => (0..self.slots.len())
                 .filter(|&row| last.ends.get(row) == Some(&StepEnd::Continues))
@@ -526,14 +519,6 @@ fn update_learner(
     }
     let (advantages, returns) = row_advantages(rollout, &learner.next_values, config)?;
     let segments = rollout.segments();
-    let width = learner.width();
-    let layout = *learner.model.observation_layout();
-    let instruction_tokens = learner
-        .model
-        .config()
-        .perception()
-        .language
-        .instruction_tokens;
     let loss_config = PpoLossConfig {
         clip: config.clip,
         value_coefficient: config.value_coefficient,
@@ -556,98 +541,32 @@ fn update_learner(
                 .iter()
                 .filter(|segment| chosen_rows[segment.row])
                 .collect();
-            let batch =
-                SegmentBatch::gather(rollout, &chosen, &layout, width, instruction_tokens, device)?;
-            let output = learner.model.forward_segments(&SegmentInputs {
-                steps: crate::EpisodeInputs {
-                    tasks: &batch.tasks,
-                    observations: &batch.observations,
-                    previous_actions: &batch.previous_actions,
-                    targets: &batch.targets,
-                },
-                earlier: &batch.earlier,
-            })?;
-            let logits = output
-                .logits
-                .flatten_to(1)?
-                .index_select(&batch.valid_rows, 0)?;
-            let values = output
-                .values
-                .flatten_all()?
-                .index_select(&batch.valid_rows, 0)?;
-            let column = |pick: &dyn Fn(usize, usize) -> f32| -> AgentResult<Tensor> {
-                let values: Vec<f32> = batch
-                    .positions
-                    .iter()
-                    .map(|&(step, row)| pick(step, row))
-                    .collect();
-                Ok(Tensor::new(values.as_slice(), device)?)
-            };
-            let actions: Vec<u32> = batch
-                .positions
-                .iter()
-                .map(|&(step, row)| rollout.steps[step].actions[row])
-                .collect();
-            let actions = Tensor::new(actions.as_slice(), device)?;
-            let old_log_probs = column(&|step, row| rollout.steps[step].log_probs[row])?;
-            let old_values = column(&|step, row| rollout.steps[step].values[row])?;
-            let advantage = column(&|step, row| advantages[step][row])?;
-            let returned = column(&|step, row| returns[step][row])?;
+            let minibatch_rows: usize = chosen.iter().map(|segment| segment.steps).sum();
+            let mut gradients: Vec<Option<Tensor>> = Vec::new();
             let mut statistics = UpdateStatistics::default();
-            if epoch == 0 && index == 0 {
-                let replayed = log_probabilities(&logits, &actions)?;
-                replay_error = f64::from(
-                    largest_difference(&replayed, &old_log_probs)?
-                        .max(largest_difference(&values, &old_values)?),
-                );
+            for pass in passes(&chosen, config.max_rows_per_pass) {
+                let pass_rows: usize = pass.iter().map(|segment| segment.steps).sum();
+                let weight = pass_rows as f64 / minibatch_rows as f64;
+                let outcome = minibatch_pass(&Pass {
+                    model: &learner.model,
+                    rollout,
+                    segments: pass,
+                    advantages: &advantages,
+                    returns: &returns,
+                    config,
+                    loss_config: &loss_config,
+                    weight,
+                    measure_replay: epoch == 0 && index == 0,
+                    device,
+                })?;
+                replay_error = replay_error.max(outcome.replay_error);
+                accumulate(&mut statistics, &outcome.statistics, weight);
+                let pass_gradients = learner.optimizer.gradients_in_order(&outcome.gradients)?;
+                gradients = add_gradients(gradients, pass_gradients)?;
             }
-            let loss = match config.algorithm {
-                Algorithm::Mdppo => {
-                    let loss = ppo_loss(
-                        &PpoRows {
-                            logits: &logits,
-                            values: &values,
-                            actions: &actions,
-                            old_log_probs: &old_log_probs,
-                            old_values: &old_values,
-                            advantages: &advantage,
-                            returns: &returned,
-                        },
-                        &loss_config,
-                    )?;
-                    statistics.policy_loss = f64::from(loss.policy_loss);
-                    statistics.value_loss = f64::from(loss.value_loss);
-                    statistics.entropy = f64::from(loss.entropy);
-                    statistics.approximate_kl = f64::from(loss.approximate_kl);
-                    statistics.clip_fraction = f64::from(loss.clip_fraction);
-                    loss.total
-                }
-                Algorithm::Imitation => {
-                    let labels: Vec<u32> = batch
-                        .positions
-                        .iter()
-                        .map(|&(step, row)| rollout.steps[step].oracle_actions[row])
-                        .collect();
-                    let labels = Tensor::new(labels.as_slice(), device)?;
-                    let imitation = candle_nn::loss::cross_entropy(&logits, &labels)?;
-                    let value_loss = ((&values - &returned)?.sqr()?.mean_all()? * 0.5)?;
-                    let agreement = logits
-                        .argmax(1)?
-                        .eq(&labels)?
-                        .to_dtype(candle_core::DType::F32)?
-                        .mean_all()?;
-                    statistics.imitation_loss = f64::from(imitation.to_scalar::<f32>()?);
-                    statistics.value_loss = f64::from(value_loss.to_scalar::<f32>()?);
-                    statistics.entropy =
-                        f64::from(entropy(&logits)?.mean_all()?.to_scalar::<f32>()?);
-                    statistics.oracle_agreement = f64::from(agreement.to_scalar::<f32>()?);
-                    (imitation + (value_loss * config.value_coefficient)?)?
-                }
-            };
-            let gradients = loss.backward()?;
             statistics.gradient_norm = learner
                 .optimizer
-                .step(&gradients, Some(config.max_gradient_norm))?;
+                .step_with(&gradients, Some(config.max_gradient_norm))?;
             accumulate(&mut total, &statistics, 1.0);
             minibatches += 1.0;
         }
@@ -655,6 +574,195 @@ fn update_learner(
     scale(&mut total, 1.0 / minibatches);
     total.replay_error = replay_error;
     Ok(total)
+}
+
+/// What one forward and backward pass over some segments of a minibatch reads.
+struct Pass<'a> {
+    model: &'a NavigationModel,
+    rollout: &'a Rollout,
+    segments: &'a [&'a Segment],
+    advantages: &'a PerStep,
+    returns: &'a PerStep,
+    config: &'a TrainingConfig,
+    loss_config: &'a PpoLossConfig,
+    /// The pass's share of the minibatch's rows: its loss is scaled by it, so that the passes'
+    /// gradients add up to the minibatch's.
+    weight: f64,
+    /// Whether to compare the pass's log-probabilities and values with the rollout's (the
+    /// update's first minibatch, before any parameter changed).
+    measure_replay: bool,
+    device: &'a Device,
+}
+
+/// A pass's gradients (of its share of the minibatch loss), its loss terms and replay error.
+struct PassOutcome {
+    gradients: candle_core::backprop::GradStore,
+    statistics: UpdateStatistics,
+    replay_error: f64,
+}
+
+/// One forward and backward pass over `pass.segments`.
+fn minibatch_pass(pass: &Pass) -> AgentResult<PassOutcome> {
+    let Pass {
+        model,
+        rollout,
+        config,
+        device,
+        ..
+    } = *pass;
+    let perception = model.config().perception();
+    let width = history_width(model);
+    let batch = SegmentBatch::gather(
+        rollout,
+        pass.segments,
+        &perception.observations,
+        width,
+        perception.language.instruction_tokens,
+        device,
+    )?;
+    let output = model.forward_segments(&SegmentInputs {
+        steps: crate::EpisodeInputs {
+            tasks: &batch.tasks,
+            observations: &batch.observations,
+            previous_actions: &batch.previous_actions,
+            targets: &batch.targets,
+        },
+        earlier: &batch.earlier,
+    })?;
+    let logits = output
+        .logits
+        .flatten_to(1)?
+        .index_select(&batch.valid_rows, 0)?;
+    let values = output
+        .values
+        .flatten_all()?
+        .index_select(&batch.valid_rows, 0)?;
+    let column = |pick: &dyn Fn(usize, usize) -> f32| -> AgentResult<Tensor> {
+        let values: Vec<f32> = batch
+            .positions
+            .iter()
+            .map(|&(step, row)| pick(step, row))
+            .collect();
+        Ok(Tensor::new(values.as_slice(), device)?)
+    };
+    let actions: Vec<u32> = batch
+        .positions
+        .iter()
+        .map(|&(step, row)| rollout.steps[step].actions[row])
+        .collect();
+    let actions = Tensor::new(actions.as_slice(), device)?;
+    let old_log_probs = column(&|step, row| rollout.steps[step].log_probs[row])?;
+    let old_values = column(&|step, row| rollout.steps[step].values[row])?;
+    let advantage = column(&|step, row| pass.advantages[step][row])?;
+    let returned = column(&|step, row| pass.returns[step][row])?;
+    let mut statistics = UpdateStatistics::default();
+    let mut replay_error = 0.0;
+    if pass.measure_replay {
+        let replayed = log_probabilities(&logits, &actions)?;
+        replay_error = f64::from(
+            largest_difference(&replayed, &old_log_probs)?
+                .max(largest_difference(&values, &old_values)?),
+        );
+    }
+    let loss = match config.algorithm {
+        Algorithm::Mdppo => {
+            let loss = ppo_loss(
+                &PpoRows {
+                    logits: &logits,
+                    values: &values,
+                    actions: &actions,
+                    old_log_probs: &old_log_probs,
+                    old_values: &old_values,
+                    advantages: &advantage,
+                    returns: &returned,
+                },
+                pass.loss_config,
+            )?;
+            statistics.policy_loss = f64::from(loss.policy_loss);
+            statistics.value_loss = f64::from(loss.value_loss);
+            statistics.entropy = f64::from(loss.entropy);
+            statistics.approximate_kl = f64::from(loss.approximate_kl);
+            statistics.clip_fraction = f64::from(loss.clip_fraction);
+            loss.total
+        }
+        Algorithm::Imitation => {
+            let labels: Vec<u32> = batch
+                .positions
+                .iter()
+                .map(|&(step, row)| rollout.steps[step].oracle_actions[row])
+                .collect();
+            let labels = Tensor::new(labels.as_slice(), device)?;
+            let imitation = candle_nn::loss::cross_entropy(&logits, &labels)?;
+            let value_loss = ((&values - &returned)?.sqr()?.mean_all()? * 0.5)?;
+            let agreement = logits
+                .argmax(1)?
+                .eq(&labels)?
+                .to_dtype(candle_core::DType::F32)?
+                .mean_all()?;
+            statistics.imitation_loss = f64::from(imitation.to_scalar::<f32>()?);
+            statistics.value_loss = f64::from(value_loss.to_scalar::<f32>()?);
+            statistics.entropy = f64::from(entropy(&logits)?.mean_all()?.to_scalar::<f32>()?);
+            statistics.oracle_agreement = f64::from(agreement.to_scalar::<f32>()?);
+            (imitation + (value_loss * config.value_coefficient)?)?
+        }
+    };
+    let gradients = (loss * pass.weight)?.backward()?;
+    Ok(PassOutcome {
+        gradients,
+        statistics,
+        replay_error,
+    })
+}
+
+/// Splits segments into passes of at most `max_rows` steps each (a longer segment is a pass of
+/// its own), keeping each segment whole.
+fn passes<'a>(
+    segments: &'a [&'a Segment],
+    max_rows: usize,
+) -> impl Iterator<Item = &'a [&'a Segment]> {
+    let mut start = 0;
+    std::iter::from_fn(move || {
+        if start >= segments.len() {
+            return None;
+        }
+        let mut end = start;
+        let mut rows = 0;
+        while end < segments.len() && (end == start || rows + segments[end].steps <= max_rows) {
+            rows += segments[end].steps;
+            end += 1;
+        }
+        let pass = &segments[start..end];
+        start = end;
+        Some(pass)
+    })
+}
+
+/// The element-wise sum of two name-ordered gradient lists (missing entries count as zero).
+fn add_gradients(
+    total: Vec<Option<Tensor>>,
+    more: Vec<Option<Tensor>>,
+) -> AgentResult<Vec<Option<Tensor>>> {
+    if total.is_empty() {
+        return Ok(more);
+    }
+    total
+        .into_iter()
+        .zip(more)
+        .map(|pair| {
+            Ok(match pair {
+                (Some(a), Some(b)) => Some((a + b)?),
+                (a, b) => a.or(b),
+            })
+        })
+        .collect()
+}
+
+/// The width of one history entry of `model` ([`crate::PolicyOutput::history_entries`]).
+fn history_width(model: &NavigationModel) -> usize {
+    match model.config() {
+        crate::ModelConfig::Vienna(config) => config.perception.hidden_size,
+        crate::ModelConfig::Seq2Seq(config) => 3 * config.perception.hidden_size,
+    }
 }
 
 /// One value per step and row, `[step][row]`.
@@ -857,7 +965,11 @@ mod tests {
     /// Runs `rollouts` rollouts of `steps` steps over one slot per task, episodes ending (by the
     /// step limit, or by STOP when the policy chose it) at the steps in `ends`; returns every
     /// update's statistics.
-    fn train(config: TrainingConfig, rollouts: usize, ends: &[&[usize]]) -> Vec<UpdateStatistics> {
+    fn train(
+        config: TrainingConfig,
+        rollouts: usize,
+        ends: &[&[usize]],
+    ) -> (Vec<UpdateStatistics>, Trainer) {
         let model =
             NavigationModel::new(ModelConfig::Vienna(tiny_vienna()), 91, &Device::Cpu).unwrap();
         let reference =
@@ -922,7 +1034,42 @@ mod tests {
                 .unwrap();
             statistics.push(trainer.update().unwrap());
         }
-        statistics
+        (statistics, trainer)
+    }
+
+    /// A minibatch split into passes of a few steps takes the same optimiser step as one pass
+    /// (to rounding: the gradients are summed in another order).
+    #[test]
+    fn passes_of_a_few_steps_take_the_same_step_as_one_pass() {
+        let parameters = |max_rows_per_pass| {
+            let config = TrainingConfig {
+                rollout_steps: 6,
+                minibatches: 1,
+                max_rows_per_pass,
+                learning_rate: 1e-3,
+                ..TrainingConfig::default()
+            };
+            let (_, trainer) = train(config, 2, &[&[2], &[], &[3], &[1, 4]]);
+            trainer.learners()[0]
+                .model()
+                .trainable_variables()
+                .into_iter()
+                .map(|(_, var)| var.as_tensor().flatten_all().unwrap())
+                .collect::<Vec<_>>()
+        };
+        let whole = parameters(1000);
+        let split = parameters(4);
+        for (whole, split) in whole.iter().zip(&split) {
+            let difference = (whole - split)
+                .unwrap()
+                .abs()
+                .unwrap()
+                .max_all()
+                .unwrap()
+                .to_scalar::<f32>()
+                .unwrap();
+            assert!(difference <= 1e-5, "parameters differ by {difference}");
+        }
     }
 
     /// The update's first forward pass over segments — episodes that began in an earlier
@@ -934,10 +1081,11 @@ mod tests {
         let config = TrainingConfig {
             rollout_steps: 6,
             minibatches: 1,
+            max_rows_per_pass: 5,
             learning_rate: 1e-3,
             ..TrainingConfig::default()
         };
-        let statistics = train(config, 3, &[&[2], &[], &[8, 13], &[4, 9]]);
+        let (statistics, _) = train(config, 3, &[&[2], &[], &[8, 13], &[4, 9]]);
         for (update, statistics) in statistics.iter().enumerate() {
             assert!(
                 statistics.replay_error <= 1e-4,
@@ -957,7 +1105,7 @@ mod tests {
             learning_rate: 1e-3,
             ..TrainingConfig::default()
         };
-        let statistics = train(config, 2, &[&[1], &[], &[2], &[]]);
+        let (statistics, _) = train(config, 2, &[&[1], &[], &[2], &[]]);
         for statistics in &statistics {
             for value in [
                 statistics.policy_loss,

@@ -149,6 +149,10 @@ pub struct TrainingConfig {
     pub epochs: usize,
     /// Minibatches per epoch, split by slot so that an episode's steps stay together.
     pub minibatches: usize,
+    /// Steps one forward and backward pass holds at most: a larger minibatch is split into
+    /// passes whose gradients are summed before its optimiser step (the same step, in less
+    /// memory; VIENNA's multisensory attention takes tens of MB per step).
+    pub max_rows_per_pass: usize,
     pub discount: f64,
     /// GAE's λ.
     pub gae_lambda: f64,
@@ -196,6 +200,7 @@ impl Default for TrainingConfig {
             rollout_steps: 128,
             epochs: 2,
             minibatches: 4,
+            max_rows_per_pass: 64,
             discount: 0.99,
             gae_lambda: 0.95,
             clip: 0.2,
@@ -245,6 +250,12 @@ impl TrainingConfig {
         checks.count("rollout_steps", self.rollout_steps as u64, 1, 1 << 16);
         checks.count("epochs", self.epochs as u64, 1, 1000);
         checks.count("minibatches", self.minibatches as u64, 1, 1 << 16);
+        checks.count(
+            "max_rows_per_pass",
+            self.max_rows_per_pass as u64,
+            1,
+            1 << 24,
+        );
         checks.number("discount", self.discount, 0.0, 1.0);
         checks.number("gae_lambda", self.gae_lambda, 0.0, 1.0);
         checks.number("clip", self.clip, 1e-6, 10.0);
