@@ -254,15 +254,18 @@ impl AdamW {
             let Some(gradient) = gradient else {
                 continue;
             };
+            // Gradients can carry the graph that made them; detached, the moments hold values
+            // only, not every earlier step's activations.
             let gradient = match clip_factor {
-                Some(factor) => (gradient * factor)?,
-                None => gradient.clone(),
+                Some(factor) => (gradient.detach() * factor)?,
+                None => gradient.detach(),
             };
             // The first moment moves towards the gradient as PyTorch's `lerp_` moves it.
-            state.first_moment =
-                (&state.first_moment + ((&gradient - &state.first_moment)? * (1.0 - beta1))?)?;
+            state.first_moment = (&state.first_moment
+                + ((&gradient - &state.first_moment)? * (1.0 - beta1))?)?
+                .detach();
             state.second_moment =
-                ((&state.second_moment * beta2)? + (gradient.sqr()? * (1.0 - beta2))?)?;
+                ((&state.second_moment * beta2)? + (gradient.sqr()? * (1.0 - beta2))?)?.detach();
             let denominator = state
                 .second_moment
                 .sqrt()?

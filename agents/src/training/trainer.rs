@@ -750,7 +750,7 @@ fn add_gradients(
         .zip(more)
         .map(|pair| {
             Ok(match pair {
-                (Some(a), Some(b)) => Some((a + b)?),
+                (Some(a), Some(b)) => Some((a.detach() + b.detach())?),
                 (a, b) => a.or(b),
             })
         })
