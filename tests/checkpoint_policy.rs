@@ -26,7 +26,9 @@ fn run_on_threads(scenario: &Path, policy: &str, output: &Path, threads: &str) -
 }
 
 /// A small scenario whose sensors make what the cpu-small preset reads, with cheap audio.
-const SENSORS_FOR_CPU_SMALL: &str = r#"
+fn sensors_for_cpu_small() -> String {
+    format!(
+        r#"
 name = "checkpoint-policy"
 seed = 5
 
@@ -36,31 +38,17 @@ val_unseen_scenes = 1
 
 [rules]
 max_steps = 12
-
-[render]
-rgb_resolution = 32
-depth_resolution = 32
-
-[audio.acoustics]
-ray_count = 100
-image_source_order = 1
-max_duration_seconds = 0.3
-
-[audio.listening]
-response_block_points = 2
-
-[audio.listening.spectrogram]
-n_fft = 124
-window_length = 120
-hop_length = 256
-
+{}
 [run]
 parallel_episodes = 8
 episodes_per_task = 2
 splits = ["val_seen"]
 record_steps = false
 maps_per_task = 0
-"#;
+"#,
+        support::CPU_SMALL_SENSORS
+    )
+}
 
 fn save_untrained_cpu_small(directory: &Path) -> String {
     let model = NavigationModel::new(
@@ -79,7 +67,7 @@ fn a_checkpoint_acts_on_the_engines_observations_and_reports_the_same_on_one_and
     let directory = tempfile::tempdir().unwrap();
     let checkpoint = save_untrained_cpu_small(directory.path());
     let scenario = directory.path().join("scenario.toml");
-    std::fs::write(&scenario, SENSORS_FOR_CPU_SMALL).unwrap();
+    std::fs::write(&scenario, sensors_for_cpu_small()).unwrap();
     let policy = format!("checkpoint:{checkpoint}");
     let mut reports = Vec::new();
     for threads in ["1", "2"] {
@@ -109,15 +97,15 @@ fn sensors_that_do_not_match_the_model_are_refused_with_what_to_set() {
     let policy = format!("checkpoint:{checkpoint}");
     let cases = [
         (
-            SENSORS_FOR_CPU_SMALL.replace("rgb_resolution = 32", "rgb_resolution = 48"),
+            sensors_for_cpu_small().replace("rgb_resolution = 32", "rgb_resolution = 48"),
             "render.rgb_resolution = 32",
         ),
         (
-            SENSORS_FOR_CPU_SMALL.replace("hop_length = 256", "hop_length = 160"),
+            sensors_for_cpu_small().replace("hop_length = 256", "hop_length = 160"),
             "16×16",
         ),
         (
-            SENSORS_FOR_CPU_SMALL
+            sensors_for_cpu_small()
                 .replace("[render]", "[unused]")
                 .replace("rgb_resolution = 32\ndepth_resolution = 32\n", ""),
             "[render]",
@@ -135,7 +123,7 @@ fn sensors_that_do_not_match_the_model_are_refused_with_what_to_set() {
     }
     let missing = directory.path().join("missing.safetensors");
     let scenario = directory.path().join("good.toml");
-    std::fs::write(&scenario, SENSORS_FOR_CPU_SMALL).unwrap();
+    std::fs::write(&scenario, sensors_for_cpu_small()).unwrap();
     let result = run(
         &scenario,
         &format!("checkpoint:{}", missing.display()),

@@ -57,3 +57,26 @@ pub fn vxn_engine(arguments: &[&str], threads: &str) -> Output {
         .output()
         .unwrap()
 }
+
+/// The `[render]` and `[audio]` tables of a scenario whose sensors make what the cpu-small
+/// preset reads: 32² RGB-D and 16 × 16 spectrograms, with cheap acoustics.
+// Every test binary includes this module; not all of them use these tables.
+#[allow(dead_code)]
+pub const CPU_SMALL_SENSORS: &str = r#"
+[render]
+rgb_resolution = 32
+depth_resolution = 32
+
+[audio.acoustics]
+ray_count = 100
+image_source_order = 1
+max_duration_seconds = 0.3
+
+[audio.listening]
+response_block_points = 2
+
+[audio.listening.spectrogram]
+n_fft = 124
+window_length = 120
+hop_length = 256
+"#;

@@ -39,23 +39,7 @@ max = 4.0
 min = 1.0
 max = 4.0
 
-[render]
-rgb_resolution = 32
-depth_resolution = 32
-
-[audio.acoustics]
-ray_count = 100
-image_source_order = 1
-max_duration_seconds = 0.3
-
-[audio.listening]
-response_block_points = 2
-
-[audio.listening.spectrogram]
-n_fft = 124
-window_length = 120
-hop_length = 256
-
+{sensors}
 [run]
 parallel_episodes = 8
 
@@ -63,7 +47,8 @@ parallel_episodes = 8
 parallel_episodes = 4
 rollout_steps = 6
 {train}
-"#
+"#,
+        sensors = support::CPU_SMALL_SENSORS
     )
 }
 
@@ -254,8 +239,13 @@ fn bad_input_fails_clearly_and_overwrites_nothing() {
 
     // A value out of range names the file, the line and the key.
     let bad = write_scenario(&scratch("bad-range"), "epochs = 0");
+    let line = scenario_text("epochs = 0")
+        .lines()
+        .position(|line| line == "epochs = 0")
+        .unwrap()
+        + 1;
     assert_fails_saying(
         &train(&bad, &directory.join("range"), false, "2"),
-        &["scenario.toml", "line 47", "train.epochs"],
+        &["scenario.toml", &format!("line {line}"), "train.epochs"],
     );
 }

@@ -410,6 +410,17 @@ impl JoinedHistory {
     }
 }
 
+/// One `[episodes, width]` vector per episode repeated for each of its `steps` steps, as
+/// `[episodes · steps, width]` rows in episode-major order.
+pub(crate) fn every_step(per_episode: &Tensor, steps: usize) -> AgentResult<Tensor> {
+    let (episodes, width) = per_episode.dims2()?;
+    Ok(per_episode
+        .unsqueeze(1)?
+        .broadcast_as((episodes, steps, width))?
+        .contiguous()?
+        .reshape((episodes * steps, width))?)
+}
+
 /// Checks a step's inputs against `slot_count` slots; returns the number of rows.
 pub(crate) fn check_step_inputs(inputs: &StepInputs, slot_count: usize) -> AgentResult<usize> {
     let rows = inputs.slots.len();

@@ -11,7 +11,7 @@ use crate::architecture::Preset;
 use crate::heads::{ActionHead, PolicyOutput, ValueHead};
 use crate::inputs::{
     EpisodeInputs, JoinedHistory, SegmentInputs, StepInputs, Targets, check_episode_inputs,
-    check_step_inputs,
+    check_step_inputs, every_step,
 };
 use crate::perception::{
     IntraModalEncoders, PerceptionConfig, SensorFeatures, TargetEmbeddingEncoder,
@@ -131,12 +131,7 @@ impl Seq2Seq {
         let embedding = self
             .target_description
             .forward(own.targets, &self.intra_modal_encoders)?;
-        let target_mean = embedding
-            .mean
-            .unsqueeze(1)?
-            .broadcast_as((segments, steps, d))?
-            .contiguous()?
-            .reshape((rows, d))?;
+        let target_mean = every_step(&embedding.mean, steps)?;
         let input = self
             .planner_input(
                 &features,

@@ -23,7 +23,7 @@ pub struct SlotOutcome {
 }
 
 /// What one update measured, averaged over its minibatches (and learners, weighted by rows).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct UpdateStatistics {
     pub policy_loss: f64,
     pub value_loss: f64,

@@ -15,7 +15,7 @@ use super::vienna_config::ViennaConfig;
 use crate::heads::{ActionHead, PolicyOutput, ValueHead};
 use crate::inputs::{
     EpisodeInputs, JoinedHistory, SegmentInputs, StepInputs, Targets, check_episode_inputs,
-    check_step_inputs,
+    check_step_inputs, every_step,
 };
 use crate::nn::{KeyValueCache, attend};
 use crate::perception::IntraModalEncoders;
@@ -103,12 +103,7 @@ impl Vienna {
             .target_parser
             .embed_targets(own.targets, &self.intra_modal_encoders)?;
         let normalised_targets = self.target_parser.normalise_targets(&embedding.tokens)?;
-        let target_mean = embedding
-            .mean
-            .unsqueeze(1)?
-            .broadcast_as((segments, steps, d))?
-            .contiguous()?
-            .reshape((rows, d))?;
+        let target_mean = every_step(&embedding.mean, steps)?;
         let attended = self
             .target_guided_cross_modal_encoder
             .forward(&target_mean, &features)?;
@@ -200,12 +195,7 @@ impl Vienna {
         let history = self
             .episodic_history_encoder
             .forward_cached(&tokens, &mut history_caches)?;
-        let newest = history.flatten_all()?.to_vec1::<f32>()?;
-        for (memory, token) in memories.iter_mut().zip(newest.chunks_exact(d)) {
-            for (sum, value) in memory.history_sum.iter_mut().zip(token) {
-                *sum += value;
-            }
-        }
+        add_to_history_sums(&mut memories, &history)?;
         let history_mean: Vec<f32> = memories
             .iter()
             .flat_map(|memory| {
@@ -324,11 +314,8 @@ impl Vienna {
                 .collect();
             self.multitask_planner
                 .extend_memory(&history, &tasks, &mut planner_caches)?;
-            let newest = history.flatten_all()?.to_vec1::<f32>()?;
-            for (memory, token) in memories.iter_mut().zip(newest.chunks_exact(d)) {
-                for (sum, value) in memory.history_sum.iter_mut().zip(token) {
-                    *sum += value;
-                }
+            add_to_history_sums(&mut memories, &history)?;
+            for memory in &mut memories {
                 memory.steps += 1;
             }
         }
@@ -409,6 +396,18 @@ fn running_average(steps: usize, device: &Device) -> Result<Tensor> {
         .flat_map(|t| (0..steps).map(move |j| if j <= t { 1.0 / (t + 1) as f32 } else { 0.0 }))
         .collect();
     Tensor::from_vec(values, (steps, steps), device)
+}
+
+/// Adds each row's newest history output (`history` `[rows, d]`) to its slot's running sum.
+fn add_to_history_sums(memories: &mut [&mut SlotMemory], history: &Tensor) -> Result<()> {
+    let d = history.dim(1)?;
+    let newest = history.flatten_all()?.to_vec1::<f32>()?;
+    for (memory, token) in memories.iter_mut().zip(newest.chunks_exact(d)) {
+        for (sum, value) in memory.history_sum.iter_mut().zip(token) {
+            *sum += value;
+        }
+    }
+    Ok(())
 }
 
 /// Stacks one `width`-value vector per row into `[rows, width]`.

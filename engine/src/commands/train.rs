@@ -45,19 +45,10 @@ pub struct UpdateRecord {
     pub wall_seconds: f64,
     /// Per task: the episodes that ended during this update's rollout.
     pub tasks: BTreeMap<String, TaskRecord>,
-    pub policy_loss: f64,
-    pub value_loss: f64,
-    pub entropy: f64,
-    pub approximate_kl: f64,
-    pub clip_fraction: f64,
-    pub imitation_loss: f64,
-    pub oracle_agreement: f64,
-    pub gradient_norm: f64,
-    pub learning_rate: f64,
-    pub teacher_forcing: f64,
-    /// The largest difference between the rollout's log-probabilities and values and the
-    /// update's replay of them before any parameter changed.
-    pub replay_error: f64,
+    /// The losses, KL, clip fraction, gradient norm, learning rate, teacher forcing and the
+    /// replay error of the update.
+    #[serde(flatten)]
+    pub statistics: UpdateStatistics,
     /// Seconds of this update spent per stage.
     pub seconds: StageSeconds,
     /// Greedy val_unseen results per task, when this update was evaluated.
@@ -527,17 +518,7 @@ fn record_of(
                 )
             })
             .collect(),
-        policy_loss: statistics.policy_loss,
-        value_loss: statistics.value_loss,
-        entropy: statistics.entropy,
-        approximate_kl: statistics.approximate_kl,
-        clip_fraction: statistics.clip_fraction,
-        imitation_loss: statistics.imitation_loss,
-        oracle_agreement: statistics.oracle_agreement,
-        gradient_norm: statistics.gradient_norm,
-        learning_rate: statistics.learning_rate,
-        teacher_forcing: statistics.teacher_forcing,
-        replay_error: statistics.replay_error,
+        statistics: *statistics,
         seconds,
         evaluation: None,
     }
@@ -604,15 +585,15 @@ fn curve_panels(records: &[UpdateRecord]) -> Vec<Panel> {
             "losses",
             "loss",
             vec![
-                over_frames("policy", &|record| record.policy_loss),
-                over_frames("value", &|record| record.value_loss),
-                over_frames("imitation", &|record| record.imitation_loss),
+                over_frames("policy", &|record| record.statistics.policy_loss),
+                over_frames("value", &|record| record.statistics.value_loss),
+                over_frames("imitation", &|record| record.statistics.imitation_loss),
             ],
         ),
         panel(
             "entropy",
             "nats",
-            vec![over_frames("entropy", &|record| record.entropy)],
+            vec![over_frames("entropy", &|record| record.statistics.entropy)],
         ),
         panel("val_unseen success rate (greedy)", "SR", evaluation),
         panel(
