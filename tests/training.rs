@@ -42,6 +42,10 @@ max = 4.0
 {sensors}
 [run]
 parallel_episodes = 8
+episodes_per_task = 2
+splits = ["val_seen"]
+record_steps = false
+maps_per_task = 0
 
 [train]
 parallel_episodes = 4
@@ -248,4 +252,41 @@ fn bad_input_fails_clearly_and_overwrites_nothing() {
         &train(&bad, &directory.join("range"), false, "2"),
         &["scenario.toml", &format!("line {line}"), "train.epochs"],
     );
+}
+
+#[test]
+fn single_task_models_train_one_per_task_and_evaluate_together() {
+    let directory = scratch("single-task");
+    let scenario = write_scenario(
+        &directory,
+        "multitask = false\nupdates = 1\nevaluation_every = 0",
+    );
+    let output = directory.join("output");
+    assert_success(&train(&scenario, &output, false, "2"));
+    let checkpoint = output.join("checkpoints/update-000001");
+    let models: Vec<String> = ["image_goal", "audio_goal", "object_goal", "vln"]
+        .iter()
+        .map(|task| {
+            let path = checkpoint.join(format!("model-{task}.safetensors"));
+            let model = NavigationModel::load(&path, &Device::Cpu).unwrap();
+            assert_eq!(model.tasks().len(), 1, "{}", path.display());
+            assert!(checkpoint.join(format!("optimizer-{task}.safetensors")).is_file());
+            path.display().to_string()
+        })
+        .collect();
+    let policy = format!("checkpoint:{}", models.join(","));
+    let evaluation = directory.join("evaluation");
+    let result = support::vxn_engine(
+        &[
+            "run",
+            scenario.to_str().unwrap(),
+            "--policy",
+            &policy,
+            "--output",
+            evaluation.to_str().unwrap(),
+        ],
+        "2",
+    );
+    assert_success(&result);
+    assert!(evaluation.join("report.json").is_file());
 }
