@@ -270,7 +270,11 @@ fn single_task_models_train_one_per_task_and_evaluate_together() {
             let path = checkpoint.join(format!("model-{task}.safetensors"));
             let model = NavigationModel::load(&path, &Device::Cpu).unwrap();
             assert_eq!(model.tasks().len(), 1, "{}", path.display());
-            assert!(checkpoint.join(format!("optimizer-{task}.safetensors")).is_file());
+            assert!(
+                checkpoint
+                    .join(format!("optimizer-{task}.safetensors"))
+                    .is_file()
+            );
             path.display().to_string()
         })
         .collect();
