@@ -211,12 +211,15 @@ impl NavigationModel {
         }
     }
 
-    /// Whole episodes (see [`Vienna::forward_episodes`]).
+    /// Whole episodes from their first step: logits `[episodes, steps, 13]` and values
+    /// `[episodes, steps]`. Causal: step `t`'s outputs depend on steps `0..=t` only, so shorter
+    /// episodes may be padded at the end.
     pub fn forward_episodes(&self, inputs: &EpisodeInputs) -> AgentResult<PolicyOutput> {
-        match &self.network {
-            Network::Vienna(network) => network.forward_episodes(inputs),
-            Network::Seq2Seq(network) => network.forward_episodes(inputs),
-        }
+        let earlier = vec![None; inputs.tasks.len()];
+        self.forward_segments(&SegmentInputs {
+            steps: *inputs,
+            earlier: &earlier,
+        })
     }
 
     /// Recomputes the memory of `slots` from their episodes' targets and history entries under

@@ -10,8 +10,8 @@ use vxn_components::{ACTION_COUNT, SUB_VIEW_COUNT, Task};
 use crate::architecture::Preset;
 use crate::heads::{ActionHead, PolicyOutput, ValueHead};
 use crate::inputs::{
-    EpisodeInputs, JoinedHistory, SegmentInputs, StepInputs, Targets, check_episode_inputs,
-    check_step_inputs, every_step,
+    JoinedHistory, SegmentInputs, StepInputs, Targets, check_episode_inputs, check_step_inputs,
+    every_step,
 };
 use crate::perception::{
     IntraModalEncoders, PerceptionConfig, SensorFeatures, TargetEmbeddingEncoder,
@@ -108,16 +108,6 @@ impl Seq2Seq {
         Tensor::cat(&[observation, target_mean.clone(), action], D::Minus1)
     }
 
-    /// Whole episodes from their first step: logits `[episodes, steps, 13]`, values
-    /// `[episodes, steps]`.
-    pub fn forward_episodes(&self, inputs: &EpisodeInputs) -> AgentResult<PolicyOutput> {
-        let earlier = vec![None; inputs.tasks.len()];
-        self.forward_segments(&SegmentInputs {
-            steps: *inputs,
-            earlier: &earlier,
-        })
-    }
-
     /// Segments of episodes: each segment's own steps are encoded with gradients, its earlier
     /// LSTM inputs (`inputs.earlier`) run through the LSTM first as constants, and the outputs
     /// are the segment's own steps': logits `[segments, steps, 13]`, values
@@ -162,7 +152,7 @@ impl Seq2Seq {
     }
 
     /// One step for the rows of `inputs`: logits `[rows, 13]`, values `[rows]`, equal to
-    /// [`Self::forward_episodes`] at the same steps.
+    /// [`Self::forward_segments`] at the same steps.
     pub fn step(&self, state: &mut Seq2SeqState, inputs: &StepInputs) -> AgentResult<PolicyOutput> {
         let rows = check_step_inputs(inputs, state.slots.len())?;
         let d = state.width;

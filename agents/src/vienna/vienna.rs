@@ -14,8 +14,8 @@ use super::target_parser::TargetParser;
 use super::vienna_config::ViennaConfig;
 use crate::heads::{ActionHead, PolicyOutput, ValueHead};
 use crate::inputs::{
-    EpisodeInputs, JoinedHistory, SegmentInputs, StepInputs, Targets, check_episode_inputs,
-    check_step_inputs, every_step,
+    JoinedHistory, SegmentInputs, StepInputs, Targets, check_episode_inputs, check_step_inputs,
+    every_step,
 };
 use crate::nn::{KeyValueCache, attend};
 use crate::perception::IntraModalEncoders;
@@ -75,17 +75,6 @@ impl Vienna {
     /// The configuration the model was built from.
     pub fn config(&self) -> &ViennaConfig {
         &self.config
-    }
-
-    /// Whole episodes from their first step: logits `[episodes, steps, 13]` and values
-    /// `[episodes, steps]`. Causal: step `t`'s outputs depend on steps `0..=t` only, so shorter
-    /// episodes may be padded at the end.
-    pub fn forward_episodes(&self, inputs: &EpisodeInputs) -> AgentResult<PolicyOutput> {
-        let earlier = vec![None; inputs.tasks.len()];
-        self.forward_segments(&SegmentInputs {
-            steps: *inputs,
-            earlier: &earlier,
-        })
     }
 
     /// Segments of episodes, as PPO updates need them: each segment's own steps are encoded
@@ -155,7 +144,7 @@ impl Vienna {
 
     /// One step for the rows of `inputs`, each continuing (or, at an episode start, beginning)
     /// its slot's episode in `state`: logits `[rows, 13]` and values `[rows]`, equal to
-    /// [`Self::forward_episodes`] at the same steps.
+    /// [`Self::forward_segments`] at the same steps.
     pub fn step(&self, state: &mut ViennaState, inputs: &StepInputs) -> AgentResult<PolicyOutput> {
         let rows = check_step_inputs(inputs, state.slots.len())?;
         let d = self.config.perception.hidden_size;
