@@ -177,14 +177,7 @@ impl Vienna {
             self.navigation_token
                 .forward(&observation, inputs.previous_actions, &step_numbers)?;
         timings.fusion += lap(&mut clock);
-        let mut history_caches: Vec<&mut [KeyValueCache]> = memories
-            .iter_mut()
-            .map(|memory| memory.history_caches.as_mut_slice())
-            .collect();
-        let history = self
-            .episodic_history_encoder
-            .forward_cached(&tokens, &mut history_caches)?;
-        add_to_history_sums(&mut memories, &history)?;
+        let history = self.encode_history_step(&mut memories, &tokens)?;
         let history_mean: Vec<f32> = memories
             .iter()
             .flat_map(|memory| {
@@ -290,25 +283,43 @@ impl Vienna {
                 .iter()
                 .map(|memory| memory.task.unwrap_or(Task::ImageGoal))
                 .collect();
-            let mut history_caches: Vec<&mut [KeyValueCache]> = memories
-                .iter_mut()
-                .map(|memory| memory.history_caches.as_mut_slice())
-                .collect();
-            let history = self
-                .episodic_history_encoder
-                .forward_cached(&step_tokens, &mut history_caches)?;
+            let history = self.encode_history_step(&mut memories, &step_tokens)?;
             let mut planner_caches: Vec<&mut [KeyValueCache]> = memories
                 .iter_mut()
                 .map(|memory| memory.planner_caches.as_mut_slice())
                 .collect();
             self.multitask_planner
                 .extend_memory(&history, &tasks, &mut planner_caches)?;
-            add_to_history_sums(&mut memories, &history)?;
             for memory in &mut memories {
                 memory.steps += 1;
             }
         }
         Ok(())
+    }
+
+    /// One step of the episodic history encoder for each row's newest navigation token
+    /// (`tokens` `[rows, d]`): extends the row's key/value caches and adds the output to its
+    /// running history sum. Returns the output `[rows, d]`.
+    fn encode_history_step(
+        &self,
+        memories: &mut [&mut SlotMemory],
+        tokens: &Tensor,
+    ) -> Result<Tensor> {
+        let mut history_caches: Vec<&mut [KeyValueCache]> = memories
+            .iter_mut()
+            .map(|memory| memory.history_caches.as_mut_slice())
+            .collect();
+        let history = self
+            .episodic_history_encoder
+            .forward_cached(tokens, &mut history_caches)?;
+        let d = history.dim(1)?;
+        let newest = history.flatten_all()?.to_vec1::<f32>()?;
+        for (memory, token) in memories.iter_mut().zip(newest.chunks_exact(d)) {
+            for (sum, value) in memory.history_sum.iter_mut().zip(token) {
+                *sum += value;
+            }
+        }
+        Ok(history)
     }
 
     fn device(&self) -> Device {
@@ -385,18 +396,6 @@ fn running_average(steps: usize, device: &Device) -> Result<Tensor> {
         .flat_map(|t| (0..steps).map(move |j| if j <= t { 1.0 / (t + 1) as f32 } else { 0.0 }))
         .collect();
     Tensor::from_vec(values, (steps, steps), device)
-}
-
-/// Adds each row's newest history output (`history` `[rows, d]`) to its slot's running sum.
-fn add_to_history_sums(memories: &mut [&mut SlotMemory], history: &Tensor) -> Result<()> {
-    let d = history.dim(1)?;
-    let newest = history.flatten_all()?.to_vec1::<f32>()?;
-    for (memory, token) in memories.iter_mut().zip(newest.chunks_exact(d)) {
-        for (sum, value) in memory.history_sum.iter_mut().zip(token) {
-            *sum += value;
-        }
-    }
-    Ok(())
 }
 
 /// Stacks one `width`-value vector per row into `[rows, width]`.
