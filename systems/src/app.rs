@@ -2,9 +2,12 @@
 //! whose [`StepSet`]s run in a fixed chain; domain modules and researchers add systems through
 //! [`Plugin`]s.
 
+use std::any::Any;
+use std::panic::AssertUnwindSafe;
 use std::sync::Mutex;
 use std::time::Instant;
 
+use bevy_ecs::error::{BevyError, ErrorContext, FallbackErrorHandler};
 use bevy_ecs::prelude::*;
 use bevy_ecs::schedule::{LogLevel, ScheduleBuildSettings, ScheduleLabel};
 use bevy_ecs::system::ScheduleSystem;
@@ -98,8 +101,9 @@ pub trait Plugin: 'static {
 #[derive(Debug, thiserror::Error)]
 #[error("{system} failed in step {step}")]
 pub struct StepFailure {
-    /// The failing system, as its plugin names it (for example `render::render_panoramas`).
-    pub system: &'static str,
+    /// The failing system, as its plugin names it (for example `render::render_panoramas`), or,
+    /// for a system that panicked, its full Rust path.
+    pub system: String,
     pub step: u64,
     #[source]
     pub cause: Box<dyn std::error::Error + Send + Sync>,
@@ -125,7 +129,7 @@ impl StepFailures {
             .lock()
             .unwrap_or_else(|poisoned| poisoned.into_inner())
             .push(StepFailure {
-                system,
+                system: system.to_string(),
                 step,
                 cause: cause.into(),
             });
@@ -138,7 +142,7 @@ impl StepFailures {
             .reported
             .get_mut()
             .unwrap_or_else(|poisoned| poisoned.into_inner());
-        reported.sort_by_key(|failure| failure.system);
+        reported.sort_by(|a, b| a.system.cmp(&b.system));
         let first = (!reported.is_empty()).then(|| reported.remove(0));
         reported.clear();
         first
@@ -195,6 +199,7 @@ impl SimulationApp {
         world.init_resource::<StepClock>();
         world.init_resource::<StepTimings>();
         world.init_resource::<StepFailures>();
+        world.insert_resource(FallbackErrorHandler(unwind_naming_the_system));
         let mut schedule = Schedule::new(Step);
         schedule.set_build_settings(ScheduleBuildSettings {
             ambiguity_detection: LogLevel::Error,
@@ -269,15 +274,77 @@ impl SimulationApp {
             .map_err(|error| ScheduleError(format!("{error}")))
     }
 
-    /// Runs one step of every slot; fails with the first [`StepFailure`] a system reported.
+    /// Runs one step of every slot; fails with the first [`StepFailure`] a system reported, or
+    /// with the system that panicked, its name and panic message in the failure. After a panic
+    /// the world may be half-updated: the caller must stop, as after any failure it cannot
+    /// recover from.
     pub fn step(&mut self) -> Result<(), StepFailure> {
-        self.world.run_schedule(Step);
+        let step = self.world.resource::<StepClock>().step;
+        // The panic is caught inside the scope, so the schedule is put back either way.
+        let outcome = self.world.schedule_scope(Step, |world, schedule| {
+            std::panic::catch_unwind(AssertUnwindSafe(|| schedule.run(world)))
+        });
         self.world.resource_mut::<StepClock>().step += 1;
-        match self.world.resource_mut::<StepFailures>().take_first() {
+        let reported = self.world.resource_mut::<StepFailures>().take_first();
+        if let Err(payload) = outcome {
+            return Err(StepFailure::from_panic(payload, step));
+        }
+        match reported {
             Some(failure) => Err(failure),
             None => Ok(()),
         }
     }
+}
+
+/// The payload a panicking system unwinds the schedule with, once
+/// [`unwind_naming_the_system`] has named it.
+struct SystemPanic {
+    system: String,
+    message: String,
+}
+
+/// A system's panic, as the cause of its [`StepFailure`].
+#[derive(Debug, thiserror::Error)]
+#[error("panicked: {0}")]
+struct Panicked(String);
+
+impl StepFailure {
+    /// The failure of the step a panic unwound: the system and message [`SystemPanic`] carries,
+    /// or, for a panic outside any system, the panic message alone.
+    fn from_panic(payload: Box<dyn Any + Send>, step: u64) -> Self {
+        let (system, message) = match payload.downcast::<SystemPanic>() {
+            Ok(named) => (named.system, named.message),
+            Err(payload) => ("the step schedule".to_string(), panic_message(&*payload)),
+        };
+        Self {
+            system,
+            step,
+            cause: Box::new(Panicked(message)),
+        }
+    }
+}
+
+/// The text of a panic payload: what `panic!` formatted, when it is text.
+fn panic_message(payload: &(dyn Any + Send)) -> String {
+    payload
+        .downcast_ref::<String>()
+        .cloned()
+        .or_else(|| payload.downcast_ref::<&str>().map(|text| text.to_string()))
+        .unwrap_or_else(|| "a panic without a message".to_string())
+}
+
+/// The step schedule's error handler. bevy hands it every system's panic (and any error a system
+/// returns to bevy rather than through [`report_failure`]); it goes on unwinding with a
+/// [`SystemPanic`] that names the system, which [`SimulationApp::step`] catches.
+fn unwind_naming_the_system(mut error: BevyError, context: ErrorContext) {
+    let message = match error.take_payload() {
+        Some(payload) => panic_message(&*payload),
+        None => error.to_string().trim_end().to_string(),
+    };
+    std::panic::resume_unwind(Box::new(SystemPanic {
+        system: context.name().to_string(),
+        message,
+    }));
 }
 
 fn open_first_set(mut timings: ResMut<StepTimings>) {
@@ -316,12 +383,38 @@ mod tests {
         app.initialize().unwrap();
         assert!(app.step().is_ok());
         let failure = app.step().unwrap_err();
-        assert_eq!((failure.system, failure.step), ("acoustics::a", 1));
+        assert_eq!((failure.system.as_str(), failure.step), ("acoustics::a", 1));
         assert_eq!(failure.cause.to_string(), "broken in step 1");
         assert_eq!(failure.to_string(), "acoustics::a failed in step 1");
         // The other failure of step 1 is not carried into step 2.
         let failure = app.step().unwrap_err();
-        assert_eq!((failure.system, failure.step), ("acoustics::a", 2));
+        assert_eq!((failure.system.as_str(), failure.step), ("acoustics::a", 2));
         assert!(app.step().is_ok());
+    }
+
+    fn panicking_in_step_two(clock: Res<StepClock>) {
+        if clock.step == 2 {
+            panic!("the plugin's invariant broke");
+        }
+    }
+
+    #[test]
+    fn a_panicking_system_fails_its_step_with_its_name_and_message() {
+        let mut app = SimulationApp::new();
+        app.add_systems(StepSet::Reward, panicking_in_step_two);
+        app.initialize().unwrap();
+        assert!(app.step().is_ok());
+        assert!(app.step().is_ok());
+        let failure = app.step().unwrap_err();
+        assert_eq!(failure.step, 2);
+        assert!(
+            failure.system.ends_with("panicking_in_step_two"),
+            "{}",
+            failure.system
+        );
+        assert_eq!(
+            failure.cause.to_string(),
+            "panicked: the plugin's invariant broke"
+        );
     }
 }

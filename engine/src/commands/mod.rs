@@ -23,7 +23,7 @@ pub use audio::audio;
 pub use bench::{BenchReport, bench, measure};
 pub use generate_dataset::generate_dataset;
 pub use render::render;
-pub use run::{RunOverrides, RunReport, evaluate, run};
+pub use run::{RunOverrides, RunReport, evaluate, evaluate_with_plugins, run};
 pub use train::{TrainOverrides, UpdateRecord, train};
 
 /// An engine that has stepped once over `per_task` val_seen episodes of every task, one slot

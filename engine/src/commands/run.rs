@@ -16,8 +16,11 @@ use crate::policy_choice::PolicyChoice;
 use crate::recording::EpisodeRecorder;
 use crate::run_recording::{MappedEpisode, RunRecording, RunRecordingPlugin};
 use crate::scenario::Scenario;
-use crate::simulation::Engine;
+use crate::simulation::{Engine, EngineBuilder};
 use crate::world_data::WorldData;
+
+/// The directory of the top-down maps inside the output directory.
+const MAPS: &str = "maps";
 
 /// Command-line values that replace the scenario's.
 #[derive(Debug, Default)]
@@ -57,6 +60,18 @@ pub fn run(path: &Path, overrides: RunOverrides) -> anyhow::Result<()> {
 
 /// Runs the evaluation and writes every output; returns the report it wrote.
 pub fn evaluate(scenario: &Scenario, output: &Path) -> anyhow::Result<RunReport> {
+    evaluate_with_plugins(scenario, output, |engine| engine)
+}
+
+/// [`evaluate`] with a researcher's plugins: `add_plugins` receives the engine being built (with
+/// the run's world, slots, episodes and recording) and adds to it. If a step fails, a panic in a
+/// plugin's system included, the error names the system and no output is written: the
+/// recording's temporary file is removed and `report.json` and the maps are left as they were.
+pub fn evaluate_with_plugins(
+    scenario: &Scenario,
+    output: &Path,
+    add_plugins: impl for<'s> FnOnce(EngineBuilder<'s>) -> EngineBuilder<'s>,
+) -> anyhow::Result<RunReport> {
     let started = Instant::now();
     let world = WorldData::build(scenario)?;
     let mut episodes = Vec::new();
@@ -94,13 +109,15 @@ pub fn evaluate(scenario: &Scenario, output: &Path) -> anyhow::Result<RunReport>
         scene_names,
         wanted_maps,
     );
-    let mut engine = Engine::from_scenario(scenario)
-        .world(world)
-        .slots(slots)
-        .tasks(&scenario.run.tasks)
-        .episodes(EpisodeSource::Queue(EpisodeQueue::new(prepared)))
-        .plugin(RunRecordingPlugin { recording })
-        .build()?;
+    let mut engine = add_plugins(
+        Engine::from_scenario(scenario)
+            .world(world)
+            .slots(slots)
+            .tasks(&scenario.run.tasks)
+            .episodes(EpisodeSource::Queue(EpisodeQueue::new(prepared)))
+            .plugin(RunRecordingPlugin { recording }),
+    )
+    .build()?;
 
     let progress = ProgressBar::new(total).with_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} episodes  {msg}")
@@ -132,7 +149,7 @@ pub fn evaluate(scenario: &Scenario, output: &Path) -> anyhow::Result<RunReport>
     let json = serde_json::to_string_pretty(&report)? + "\n";
     write_atomically(&report_path, json.as_bytes())
         .with_context(|| format!("writing {}", report_path.display()))?;
-    write_maps(&engine, &finished_maps, &output.join("maps"))?;
+    write_maps(&engine, &finished_maps, &output.join(MAPS))?;
     eprintln!(
         "{} episodes, {} agent-steps in {:.1} s",
         engine.metrics().episodes(),
