@@ -24,7 +24,7 @@ use crate::curves::{Panel, Series, draw_panels};
 use crate::episode_sets::{
     evaluation_episodes, prepare_episodes, repeating_each_slot, training_source,
 };
-use crate::output::write_atomically;
+use crate::output::{remove_stale_temporaries, temporary_name, write_atomically};
 use crate::policy_choice::{PolicyChoice, Sensors, check_sensors};
 use crate::scenario::Scenario;
 use crate::simulation::Engine;
@@ -153,6 +153,7 @@ pub fn train(path: &Path, overrides: TrainOverrides) -> anyhow::Result<()> {
         .output
         .unwrap_or_else(|| Path::new("runs").join(format!("{}-train", scenario.name)));
     let checkpoints = output.join("checkpoints");
+    clean_up_after_a_killed_run(&output)?;
     let latest = latest_checkpoint(&checkpoints)?;
     let resumed = match (resume, latest) {
         (true, Some(latest)) => Some(latest),
@@ -252,15 +253,23 @@ pub fn train(path: &Path, overrides: TrainOverrides) -> anyhow::Result<()> {
         progress.set_message(format!("{:.0} frames/s", record.frames_per_second));
         run.records.push(record);
         let done = update + 1;
+        // A checkpoint goes into place last, after its evaluation and the metrics that record
+        // both: a run killed before that resumes from the checkpoint before and redoes this
+        // update identically, one killed after finds everything this update wrote.
+        let mut checkpoint = None;
         if done % config.checkpoint_every == 0 || done == config.updates {
-            let directory = run.save_checkpoint(&*lock(&trainer)?)?;
+            let pending = run.write_checkpoint(&*lock(&trainer)?)?;
             if config.evaluation_every > 0
                 && (done % config.evaluation_every == 0 || done == config.updates)
             {
-                run.evaluate(&directory)?;
+                run.evaluate(&pending.partial)?;
             }
+            checkpoint = Some(pending);
         }
         run.write_metrics()?;
+        if let Some(pending) = checkpoint {
+            replace_directory(&pending.partial, &pending.directory)?;
+        }
         progress.set_position(done);
     }
     progress.finish_and_clear();
@@ -271,6 +280,12 @@ pub fn train(path: &Path, overrides: TrainOverrides) -> anyhow::Result<()> {
         output.display()
     );
     Ok(())
+}
+
+/// A checkpoint written whole into `partial`, not yet renamed to `directory`.
+struct PendingCheckpoint {
+    partial: PathBuf,
+    directory: PathBuf,
 }
 
 /// What a training run keeps between updates.
@@ -356,18 +371,13 @@ impl TrainingRun<'_> {
         ))
     }
 
-    /// Writes `checkpoints/update-NNNNNN/` (models, optimiser states, then `trainer.json`)
-    /// into a temporary directory renamed into place; returns the directory.
-    fn save_checkpoint(&self, trainer: &Trainer) -> anyhow::Result<PathBuf> {
+    /// Writes the contents of `checkpoints/update-NNNNNN/` (models, optimiser states, then
+    /// `trainer.json`) into a temporary directory, to be renamed into place by the caller.
+    fn write_checkpoint(&self, trainer: &Trainer) -> anyhow::Result<PendingCheckpoint> {
         let checkpoints = self.output.join("checkpoints");
         let name = format!("update-{:06}", trainer.updates_done());
         let directory = checkpoints.join(&name);
-        let partial = checkpoints.join(format!(".{name}.partial-{}", std::process::id()));
-        if partial.exists() {
-            std::fs::remove_dir_all(&partial)?;
-        }
-        std::fs::create_dir_all(&partial)
-            .with_context(|| format!("creating {}", partial.display()))?;
+        let partial = fresh_partial_directory(&checkpoints, &name)?;
         for (learner, name) in trainer.learners().iter().zip(&self.model_names) {
             learner.model().save(partial.join(name))?;
             learner
@@ -385,13 +395,7 @@ impl TrainingRun<'_> {
             (serde_json::to_string_pretty(&manifest)? + "\n").as_bytes(),
         )
         .with_context(|| format!("writing {}", manifest_path.display()))?;
-        if directory.exists() {
-            std::fs::remove_dir_all(&directory)
-                .with_context(|| format!("replacing {}", directory.display()))?;
-        }
-        std::fs::rename(&partial, &directory)
-            .with_context(|| format!("renaming {} into place", partial.display()))?;
-        Ok(directory)
+        Ok(PendingCheckpoint { partial, directory })
     }
 
     /// Greedy val_unseen evaluation of the checkpoint in `directory`; keeps it as `best` when
@@ -438,23 +442,22 @@ impl TrainingRun<'_> {
         Ok(())
     }
 
-    /// Copies the models of `directory` into `checkpoints/best/` (each file atomically) and
-    /// writes `best/evaluation.json` last.
+    /// Copies the models of `directory` into a new `checkpoints/best/`, written whole under a
+    /// temporary name (`evaluation.json` last) and then put in place of the old one.
     fn save_best(&self, directory: &Path, best: &BestRecord) -> anyhow::Result<()> {
-        let target = self.output.join("checkpoints").join("best");
-        std::fs::create_dir_all(&target)
-            .with_context(|| format!("creating {}", target.display()))?;
+        let checkpoints = self.output.join("checkpoints");
+        let partial = fresh_partial_directory(&checkpoints, BEST)?;
         for name in &self.model_names {
             let model = load_model(&directory.join(name))?;
-            model.save(target.join(name))?;
+            model.save(partial.join(name))?;
         }
-        let path = target.join("evaluation.json");
+        let path = partial.join(BEST_RECORD);
         write_atomically(
             &path,
             (serde_json::to_string_pretty(best)? + "\n").as_bytes(),
         )
         .with_context(|| format!("writing {}", path.display()))?;
-        Ok(())
+        replace_directory(&partial, &checkpoints.join(BEST))
     }
 
     /// Rewrites `metrics.jsonl` and `curves.png` whole, each atomically.
@@ -729,6 +732,62 @@ fn optimizer_file(name: &str) -> String {
 
 /// The complete checkpoint with the most updates under `checkpoints`, if any (directories
 /// `update-NNNNNN` holding `trainer.json`; partial ones are ignored).
+/// The directory of the best checkpoint so far, inside `checkpoints/`.
+const BEST: &str = "best";
+
+/// The record `best/` is complete with, written into it last.
+const BEST_RECORD: &str = "evaluation.json";
+
+/// Makes `output` as a run killed with SIGKILL left it ready to write into again: a complete new
+/// `best/` that was not yet in place (killed between removing the old one and renaming the new
+/// one) is put in place, and every other temporary file or directory is removed.
+fn clean_up_after_a_killed_run(output: &Path) -> anyhow::Result<()> {
+    let checkpoints = output.join("checkpoints");
+    let best = checkpoints.join(BEST);
+    if !best.exists()
+        && let Ok(entries) = std::fs::read_dir(&checkpoints)
+    {
+        let prefix = format!(".{BEST}.");
+        let complete = entries.flatten().map(|entry| entry.path()).find(|path| {
+            path.file_name()
+                .and_then(|name| name.to_str())
+                .is_some_and(|name| name.starts_with(&prefix) && name.ends_with(".partial"))
+                && path.join(BEST_RECORD).is_file()
+        });
+        if let Some(complete) = complete {
+            std::fs::rename(&complete, &best)
+                .with_context(|| format!("restoring {}", best.display()))?;
+        }
+    }
+    for directory in [output, &checkpoints] {
+        remove_stale_temporaries(directory)
+            .with_context(|| format!("removing temporary files from {}", directory.display()))?;
+    }
+    Ok(())
+}
+
+/// An empty temporary directory in `parent` for the contents of `parent/name`.
+fn fresh_partial_directory(parent: &Path, name: &str) -> anyhow::Result<PathBuf> {
+    let partial = parent.join(temporary_name(name.as_ref(), "partial"));
+    if partial.exists() {
+        std::fs::remove_dir_all(&partial)
+            .with_context(|| format!("removing {}", partial.display()))?;
+    }
+    std::fs::create_dir_all(&partial).with_context(|| format!("creating {}", partial.display()))?;
+    Ok(partial)
+}
+
+/// Puts the complete directory `partial` in place of `directory`, removing the old one first
+/// (a rename cannot replace a non-empty directory).
+fn replace_directory(partial: &Path, directory: &Path) -> anyhow::Result<()> {
+    if directory.exists() {
+        std::fs::remove_dir_all(directory)
+            .with_context(|| format!("replacing {}", directory.display()))?;
+    }
+    std::fs::rename(partial, directory)
+        .with_context(|| format!("renaming {} into place", partial.display()))
+}
+
 fn latest_checkpoint(checkpoints: &Path) -> anyhow::Result<Option<PathBuf>> {
     let Ok(entries) = std::fs::read_dir(checkpoints) else {
         return Ok(None);
@@ -769,7 +828,7 @@ fn read_manifest(directory: &Path) -> anyhow::Result<CheckpointManifest> {
 
 /// The best checkpoint's record so far, if one was written.
 fn read_best(checkpoints: &Path) -> anyhow::Result<Option<BestRecord>> {
-    let path = checkpoints.join("best").join("evaluation.json");
+    let path = checkpoints.join(BEST).join(BEST_RECORD);
     if !path.exists() {
         return Ok(None);
     }
