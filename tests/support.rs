@@ -1,6 +1,7 @@
 //! Shared by the integration tests: a small scenario that runs quickly in the dev profile.
 
-use std::path::Path;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use vxn_agents::PolicyKind;
@@ -80,3 +81,64 @@ n_fft = 124
 window_length = 120
 hop_length = 256
 "#;
+
+/// Every file under `directory` with its bytes, by path relative to it.
+// Every test binary includes this module; not all of them look at outputs.
+#[allow(dead_code)]
+pub fn files(directory: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    let mut found = BTreeMap::new();
+    let mut pending = vec![directory.to_path_buf()];
+    while let Some(next) = pending.pop() {
+        let Ok(entries) = std::fs::read_dir(&next) else {
+            continue;
+        };
+        for entry in entries {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                pending.push(path);
+            } else {
+                let bytes = std::fs::read(&path).unwrap();
+                found.insert(path.strip_prefix(directory).unwrap().to_path_buf(), bytes);
+            }
+        }
+    }
+    found
+}
+
+/// Whether `path` lies in or is a temporary file or directory a killed process left: a hidden
+/// name with the writer's process id and kind (`vxn_engine::output::temporary_name`).
+#[allow(dead_code)]
+pub fn is_leftover_temporary(path: &Path) -> bool {
+    path.components().any(|component| {
+        component.as_os_str().to_str().is_some_and(|name| {
+            name.starts_with('.') && (name.contains(".tmp-") || name.ends_with(".partial"))
+        })
+    })
+}
+
+/// Checks that every output file under `directory`, a killed process's temporaries aside, is
+/// complete: JSON and every JSON line parse, MCAP recordings read to their end, PNGs decode and
+/// safetensors files load.
+#[allow(dead_code)]
+pub fn assert_every_output_is_complete(directory: &Path) {
+    for (path, bytes) in files(directory) {
+        if is_leftover_temporary(&path) {
+            continue;
+        }
+        let complete = match path.extension().and_then(|extension| extension.to_str()) {
+            Some("json") => serde_json::from_slice::<serde_json::Value>(&bytes).is_ok(),
+            Some("jsonl") => std::str::from_utf8(&bytes).is_ok_and(|text| {
+                text.lines()
+                    .all(|line| serde_json::from_str::<serde_json::Value>(line).is_ok())
+            }),
+            Some("mcap") => mcap::MessageStream::new(&bytes)
+                .is_ok_and(|mut messages| messages.all(|message| message.is_ok())),
+            Some("png") => image::load_from_memory(&bytes).is_ok(),
+            Some("safetensors") => {
+                candle_core::safetensors::load_buffer(&bytes, &candle_core::Device::Cpu).is_ok()
+            }
+            _ => panic!("{}: an output the test does not know", path.display()),
+        };
+        assert!(complete, "{} is not a complete file", path.display());
+    }
+}

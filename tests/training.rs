@@ -8,9 +8,13 @@ use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 use candle_core::Device;
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64Mcg;
 use vxn_agents::NavigationModel;
 
 mod support;
+
+use support::{assert_every_output_is_complete, files, is_leftover_temporary};
 
 /// A small scenario whose sensors make what cpu-small reads (cheap audio), with near goals and
 /// a short step limit, training VIENNA-MT on four slots.
@@ -190,6 +194,97 @@ fn a_killed_and_resumed_run_ends_with_the_parameters_of_an_uninterrupted_one() {
     );
     let resumed_metrics = std::fs::read_to_string(killed.join("metrics.jsonl")).unwrap();
     assert_eq!(resumed_metrics.lines().count(), 4);
+}
+
+/// Whether `output` holds a complete checkpoint (its `trainer.json`, written last, is there).
+fn holds_a_checkpoint(output: &Path) -> bool {
+    std::fs::read_dir(output.join("checkpoints")).is_ok_and(|entries| {
+        entries
+            .flatten()
+            .any(|entry| entry.path().join("trainer.json").is_file())
+    })
+}
+
+/// Every update directory and `best/` is whole: the file its writer puts in last is there.
+fn assert_checkpoints_are_whole(output: &Path) {
+    let Ok(entries) = std::fs::read_dir(output.join("checkpoints")) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let path = entry.path();
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if is_leftover_temporary(Path::new(&name)) {
+            continue;
+        }
+        let last = if name == "best" {
+            "evaluation.json"
+        } else {
+            "trainer.json"
+        };
+        assert!(path.join(last).is_file(), "{} lacks {last}", path.display());
+        assert!(
+            path.join("model.safetensors").is_file(),
+            "{}",
+            path.display()
+        );
+    }
+}
+
+#[test]
+fn training_killed_at_random_moments_leaves_whole_files_and_resumes_to_the_same_parameters() {
+    let directory = scratch("random-kills");
+    let scenario = write_scenario(
+        &directory,
+        "updates = 4\ncheckpoint_every = 1\nevaluation_every = 2\nevaluation_episodes = 2",
+    );
+    let whole = directory.join("whole");
+    let started = Instant::now();
+    assert_success(&train(&scenario, &whole, false, "1"));
+    let duration = started.elapsed();
+    let final_model = |output: &Path| output.join("checkpoints/update-000004/model.safetensors");
+    let reference = parameter_bits(&final_model(&whole));
+
+    let killed = directory.join("killed");
+    let mut random = Pcg64Mcg::seed_from_u64(13);
+    // Kills that caught a checkpoint or another file being written.
+    let mut mid_write = 0;
+    for _ in 0..12 {
+        let resume = holds_a_checkpoint(&killed);
+        let mut child = train_command(&scenario, &killed, resume, "2")
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(duration.mul_f64(random.random_range(0.0..0.7)));
+        child.kill().unwrap();
+        child.wait().unwrap();
+        assert_every_output_is_complete(&killed);
+        assert_checkpoints_are_whole(&killed);
+        mid_write += usize::from(
+            files(&killed)
+                .keys()
+                .any(|path| is_leftover_temporary(path)),
+        );
+    }
+    eprintln!("{mid_write} of 12 kills caught a write under way");
+    assert!(
+        mid_write > 0,
+        "no kill interrupted a write: the test proves nothing"
+    );
+    let resume = holds_a_checkpoint(&killed);
+    assert_success(&train(&scenario, &killed, resume, "2"));
+    assert_every_output_is_complete(&killed);
+    let leftovers: Vec<PathBuf> = files(&killed)
+        .into_keys()
+        .filter(|path| is_leftover_temporary(path))
+        .collect();
+    assert!(leftovers.is_empty(), "temporaries left: {leftovers:?}");
+    assert!(
+        parameter_bits(&final_model(&killed)) == reference,
+        "after a dozen kills the parameters differ from an uninterrupted run's"
+    );
+    let metrics = std::fs::read_to_string(killed.join("metrics.jsonl")).unwrap();
+    assert_eq!(metrics.lines().count(), 4);
 }
 
 #[test]
