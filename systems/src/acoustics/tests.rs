@@ -5,6 +5,7 @@ use glam::Vec3;
 
 use super::test_rooms::RoomBuilder;
 use super::*;
+use crate::system_packages::skip_or_fail_without;
 
 /// Settings for the closed-form checks: no air absorption, few tail rays unless a test needs
 /// more.
@@ -795,14 +796,15 @@ fn tail_accuracy_in_a_house() {
     }
 }
 
-/// Where Debian's `libmysofa1` installs MIT's KEMAR HRTF set (CI installs it).
+/// Where Debian's `libmysofa1` installs MIT's KEMAR HRTF set (`.ci/run` installs it; without it
+/// the test is skipped with a line saying so, or fails under CI).
 const KEMAR_SOFA: &str = "/usr/share/libmysofa/MIT_KEMAR_normal_pinna.sofa";
 
 #[test]
 fn a_measured_hrtf_puts_the_source_on_its_side() {
     let head = match MeasuredHead::open(std::path::Path::new(KEMAR_SOFA), 16_000) {
         Ok(head) => HeadModel::Measured(Box::new(head)),
-        Err(error) => panic!("{error}\n(this test needs the KEMAR set: apt install libmysofa1)"),
+        Err(error) => return skip_or_fail_without("libmysofa1", &error),
     };
     let free_field = RoomBuilder::default().finish();
     let config = test_config(0, 0);

@@ -1,5 +1,5 @@
 //! Tests of the wgpu backend. Those that need an adapter run on whatever wgpu finds (Mesa's
-//! lavapipe in CI); without one they fail, unless `VXN_SKIP_GPU_TESTS=1` is set.
+//! lavapipe in CI); without one they are skipped with a line saying so, or fail under CI.
 
 use glam::{Vec2, Vec3};
 use rand::{RngExt, SeedableRng};
@@ -13,24 +13,17 @@ use super::wgpu_batch::{AtlasLayout, BatchLimits};
 use super::*;
 use crate::navigation::{NavigationConfig, NavigationGrid};
 use crate::scene::{HouseConfig, generate_house};
+use crate::system_packages::skip_or_fail_without;
 
-/// The environment variable that lets the tests needing a GPU adapter pass without one.
-const SKIP_GPU_TESTS: &str = "VXN_SKIP_GPU_TESTS";
-
-/// The wgpu renderer for a test, or `None` when there is no adapter and `VXN_SKIP_GPU_TESTS=1`
-/// says to skip. Without an adapter and without that variable the test fails: a missing
-/// driver must not pass as success.
+/// The wgpu renderer for a test, or `None` when there is no adapter: then the test is skipped
+/// with a line naming Mesa's lavapipe, or fails under CI (see [`skip_or_fail_without`]).
 fn renderer_or_skip() -> Option<WgpuRenderer> {
     match WgpuRenderer::new() {
         Ok(renderer) => Some(renderer),
-        Err(error) if std::env::var(SKIP_GPU_TESTS).is_ok_and(|value| value == "1") => {
-            eprintln!("skipping a wgpu test ({SKIP_GPU_TESTS}=1): {error}");
+        Err(error) => {
+            skip_or_fail_without("mesa-vulkan-drivers", &error);
             None
         }
-        Err(error) => panic!(
-            "{error}\n(the wgpu tests need an adapter: install mesa-vulkan-drivers libvulkan1, \
-             or set {SKIP_GPU_TESTS}=1 to skip them)"
-        ),
     }
 }
 
