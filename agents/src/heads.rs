@@ -21,6 +21,38 @@ pub struct PolicyOutput {
     pub history_entries: Tensor,
 }
 
+impl PolicyOutput {
+    /// How many of the logits and of the values are NaN or infinite.
+    pub fn non_finite_counts(&self) -> Result<NonFiniteOutputs> {
+        let count = |tensor: &Tensor| -> Result<u64> {
+            let values = tensor
+                .flatten_all()?
+                .to_dtype(DType::F32)?
+                .to_vec1::<f32>()?;
+            Ok(values.iter().filter(|value| !value.is_finite()).count() as u64)
+        };
+        Ok(NonFiniteOutputs {
+            logits: count(&self.logits)?,
+            values: count(&self.values)?,
+        })
+    }
+}
+
+/// Counts of NaN or infinite policy outputs, by output.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct NonFiniteOutputs {
+    pub logits: u64,
+    pub values: u64,
+}
+
+impl NonFiniteOutputs {
+    /// Adds `other`'s counts to these.
+    pub fn add(&mut self, other: NonFiniteOutputs) {
+        self.logits += other.logits;
+        self.values += other.values;
+    }
+}
+
 /// The action head (Eq. 10): `p_i = softmax_i(avg(C_t) W^p b_i)` over the 12 sub-view
 /// embeddings `b_i = [v_i, d_i, h_i]` and the STOP embedding `b_13 = 0`. Returns logits; the
 /// STOP logit is therefore exactly 0 and the moves are scored relative to it. The scores are

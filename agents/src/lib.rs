@@ -29,7 +29,7 @@ pub mod vienna;
 pub use architecture::{Architecture, Preset};
 pub use checkpoint::config_path;
 pub use error::{AgentError, AgentResult};
-pub use heads::PolicyOutput;
+pub use heads::{NonFiniteOutputs, PolicyOutput};
 pub use inputs::{EpisodeInputs, SegmentInputs, StepInputs};
 pub use model::{ModelConfig, ModelState, NavigationModel, Network, ParameterCounts};
 pub use neural_policy::NeuralPolicy;

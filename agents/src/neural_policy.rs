@@ -6,7 +6,7 @@ use crate::inputs::{NO_PREVIOUS_ACTION, Observations, StepInputs, Target, Target
 use crate::model::{ModelState, NavigationModel};
 use crate::policy::SlotObservations;
 use crate::vienna::ModuleTimings;
-use crate::{AgentError, AgentResult, Policy, PolicyBatch, PolicyOutput};
+use crate::{AgentError, AgentResult, NonFiniteOutputs, Policy, PolicyBatch, PolicyOutput};
 
 /// A learned policy acting greedily (argmax, as the paper tests): one multitask model for every
 /// task, or one single-task model per task, each with its per-slot memory. Every step is one
@@ -16,6 +16,8 @@ pub struct NeuralPolicy {
     members: Vec<Member>,
     /// The action each slot took last, [`NO_PREVIOUS_ACTION`] before its first.
     previous_actions: Vec<u32>,
+    /// NaN or infinite outputs of every step so far.
+    non_finite_outputs: NonFiniteOutputs,
 }
 
 struct Member {
@@ -82,6 +84,7 @@ impl NeuralPolicy {
             name,
             members,
             previous_actions: vec![NO_PREVIOUS_ACTION; slots],
+            non_finite_outputs: NonFiniteOutputs::default(),
         }
     }
 
@@ -150,6 +153,7 @@ impl NeuralPolicy {
                 observations,
                 &self.previous_actions,
             )?;
+            self.non_finite_outputs.add(output.non_finite_counts()?);
             let chosen = output.logits.argmax(1)?.to_vec1::<u32>()?;
             for (&slot, action) in rows.iter().zip(chosen) {
                 actions[slot] = Action(action as u8);
@@ -281,6 +285,10 @@ impl Policy for NeuralPolicy {
         Some(self.timings())
     }
 
+    fn non_finite_outputs(&self) -> Option<NonFiniteOutputs> {
+        Some(self.non_finite_outputs)
+    }
+
     fn act(&mut self, _batch: &PolicyBatch, _actions: &mut [Action]) -> AgentResult<()> {
         Err(self.cannot_act(AgentError::Input(
             "it reads observations: call act_observing".into(),
@@ -389,6 +397,47 @@ mod tests {
         assert_eq!(run(&mut again, &reference), first);
         // An idle slot keeps the action it had.
         assert_eq!(first[1][2], Action::STOP);
+    }
+
+    #[test]
+    fn nan_observations_are_counted_as_non_finite_outputs() {
+        let model =
+            || NavigationModel::new(ModelConfig::Vienna(tiny_vienna()), 73, &Device::Cpu).unwrap();
+        let reference = model();
+        let mut policy = NeuralPolicy::multitask(model(), TASKS.len());
+        run(&mut policy, &reference);
+        assert_eq!(
+            policy.non_finite_outputs(),
+            Some(NonFiniteOutputs::default())
+        );
+        let mut stream = Pcg64Mcg::seed_from_u64(74);
+        let perception = reference.config().perception().clone();
+        let targets: Vec<Target> = TASKS
+            .iter()
+            .map(|&task| random_target(task, &perception, &mut stream))
+            .collect();
+        let (rgb, depth, audio) = buffers(&reference, TASKS.len(), &mut stream);
+        let depth = vec![f32::NAN; depth.len()];
+        let active = [true; TASKS.len()];
+        let batch = PolicyBatch {
+            tasks: &TASKS,
+            episode_starts: &[false; TASKS.len()],
+            active: &active,
+            oracle_hints: None,
+        };
+        let observations = SlotObservations {
+            rgb: Some(&rgb),
+            depth: Some(&depth),
+            audio: Some(&audio),
+            targets: &targets,
+        };
+        let mut actions = vec![Action::STOP; TASKS.len()];
+        policy
+            .act_observing(&batch, &observations, &mut actions)
+            .unwrap();
+        let counts = policy.non_finite_outputs().unwrap();
+        assert_eq!(counts.logits, 13 * TASKS.len() as u64, "{counts:?}");
+        assert_eq!(counts.values, TASKS.len() as u64, "{counts:?}");
     }
 
     #[test]

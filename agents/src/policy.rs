@@ -52,6 +52,12 @@ pub trait Policy: Send + Sync {
         None
     }
 
+    /// NaN or infinite logits and values among the outputs so far, for policies that are
+    /// networks.
+    fn non_finite_outputs(&self) -> Option<crate::NonFiniteOutputs> {
+        None
+    }
+
     /// Writes one action per slot into `actions` (same length as the batch); fails when the
     /// batch lacks what the policy reads or its model fails.
     fn act(&mut self, batch: &PolicyBatch, actions: &mut [Action]) -> AgentResult<()>;
