@@ -67,6 +67,13 @@ enum Action {
         /// Print one JSON object instead of a table.
         #[arg(long)]
         json: bool,
+        /// Step on streamed episodes for this many minutes (fractions too) instead, sampling
+        /// memory, open files and the audio cache every minute (every tenth of the soak when it
+        /// is shorter than ten minutes) and checking every step for NaN and infinity; fails
+        /// when peak RSS grows by more than 2 % after the first 10 % of the time, or any value
+        /// is not finite.
+        #[arg(long, value_name = "MINUTES")]
+        soak: Option<f64>,
     },
     /// Write panoramas (12 RGB sub-views above 12 depth sub-views) at the start of a few val_seen
     /// episodes of every task, and the image-goal episodes' goal images, as PNG.
@@ -164,7 +171,16 @@ impl Command {
                     init,
                 },
             ),
-            Action::Bench { scenario, json } => commands::bench(&scenario, json),
+            Action::Bench {
+                scenario,
+                json,
+                soak: None,
+            } => commands::bench(&scenario, json),
+            Action::Bench {
+                scenario,
+                json,
+                soak: Some(minutes),
+            } => commands::soak(&scenario, minutes, json),
             Action::Agent {
                 action: AgentAction::Info { preset },
             } => commands::agent_info(preset),

@@ -96,17 +96,22 @@ pub fn bench(path: &Path, json: bool) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Builds the world and an engine on streamed training episodes, warms up, then measures.
-pub fn measure(scenario: &Scenario) -> anyhow::Result<BenchReport> {
+/// The engine the scenario's `[bench]` table describes, on training episodes (each slot
+/// repeating its first one when `repeat_episodes`), with how long the world (its first member)
+/// and the rest of the engine took to build, seconds.
+pub(super) fn bench_engine(
+    scenario: &Scenario,
+    repeat_episodes: bool,
+) -> anyhow::Result<(Engine, f64, f64)> {
     let config = &scenario.bench;
     let world = WorldData::build(scenario)?;
     let world_build_seconds = world.build_seconds;
     let engine_started = Instant::now();
     let mut source = training_source(scenario, &world, &config.tasks)?;
-    if config.repeat_episodes {
+    if repeat_episodes {
         source = repeating_each_slot(source, scenario.seed);
     }
-    let mut engine = Engine::from_scenario(scenario)
+    let engine = Engine::from_scenario(scenario)
         .world(world)
         .slots(config.parallel_episodes)
         .tasks(&config.tasks)
@@ -114,7 +119,18 @@ pub fn measure(scenario: &Scenario) -> anyhow::Result<BenchReport> {
         .policy(config.policy.clone())
         .locomotion(config.locomotion)
         .build()?;
-    let engine_build_seconds = engine_started.elapsed().as_secs_f64();
+    Ok((
+        engine,
+        world_build_seconds,
+        engine_started.elapsed().as_secs_f64(),
+    ))
+}
+
+/// Builds the world and an engine on streamed training episodes, warms up, then measures.
+pub fn measure(scenario: &Scenario) -> anyhow::Result<BenchReport> {
+    let config = &scenario.bench;
+    let (mut engine, world_build_seconds, engine_build_seconds) =
+        bench_engine(scenario, config.repeat_episodes)?;
     engine.step()?;
     let audio_cold_start_seconds = audio_totals(&engine).map(|(_, seconds)| seconds);
     for _ in 1..config.warmup_steps.max(1) {

@@ -6,6 +6,7 @@ mod bench;
 mod generate_dataset;
 mod render;
 mod run;
+mod soak;
 mod train;
 
 use vxn_agents::PolicyKind;
@@ -24,6 +25,9 @@ pub use bench::{BenchReport, bench, measure};
 pub use generate_dataset::generate_dataset;
 pub use render::render;
 pub use run::{RunOverrides, RunReport, evaluate, run};
+pub use soak::{
+    NonFiniteCounts, SoakReport, SoakSample, SoakVerdict, soak, soak_scenario, soak_verdict,
+};
 pub use train::{TrainOverrides, UpdateRecord, train};
 
 /// An engine that has stepped once over `per_task` val_seen episodes of every task, one slot
@@ -53,12 +57,27 @@ fn first_step_of_validation_episodes(scenario: &Scenario, per_task: u32) -> anyh
 
 /// Peak resident memory of this process so far, bytes (Linux `VmHWM`; 0 where unavailable).
 pub fn peak_rss_bytes() -> u64 {
-    let Ok(status) = std::fs::read_to_string("/proc/self/status") else {
-        return 0;
-    };
+    process_status_bytes("VmHWM:").unwrap_or(0)
+}
+
+/// Resident memory of this process now, bytes (Linux `VmRSS`; `None` where unavailable).
+pub fn rss_bytes() -> Option<u64> {
+    process_status_bytes("VmRSS:")
+}
+
+/// File descriptors this process has open (Linux `/proc/self/fd`; `None` where unavailable).
+pub fn open_file_handles() -> Option<u64> {
+    let entries = std::fs::read_dir("/proc/self/fd").ok()?;
+    // The directory listing itself holds one descriptor while it is read.
+    Some((entries.count() as u64).saturating_sub(1))
+}
+
+/// The value of a `/proc/self/status` field given in kB (such as `VmRSS:`), in bytes.
+fn process_status_bytes(field: &str) -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
     status
         .lines()
-        .find_map(|line| line.strip_prefix("VmHWM:"))
+        .find_map(|line| line.strip_prefix(field))
         .and_then(|value| {
             value
                 .trim()
@@ -67,5 +86,5 @@ pub fn peak_rss_bytes() -> u64 {
                 .parse::<u64>()
                 .ok()
         })
-        .map_or(0, |kilobytes| kilobytes * 1024)
+        .map(|kilobytes| kilobytes * 1024)
 }

@@ -1,0 +1,514 @@
+//! `vxn-engine bench SCENARIO --soak MINUTES`: steps the scenario's bench engine on streamed
+//! episodes for a long time, samples memory, open file handles and the audio cache as it goes,
+//! checks every step's observations, rewards and policy outputs for NaN and infinity, and judges
+//! whether memory stays flat after warm-up.
+
+use std::collections::BTreeSet;
+use std::io::Write;
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use serde::Serialize;
+use vxn_components::{SceneId, StepReward};
+use vxn_systems::acoustics::{AudioObservations, AudioWorld};
+use vxn_systems::episodes::ActiveEpisode;
+use vxn_systems::render::VisualObservations;
+
+use super::bench::bench_engine;
+use super::{open_file_handles, peak_rss_bytes, rss_bytes};
+use crate::policy_inference::ActivePolicy;
+use crate::scenario::Scenario;
+use crate::simulation::Engine;
+
+/// The longest time between two samples.
+const SAMPLE_INTERVAL: Duration = Duration::from_secs(60);
+
+/// Samples a soak takes at least: shorter soaks sample every tenth of their time.
+const MIN_SAMPLES: u32 = 10;
+
+/// The share of the soak's time that is warm-up, before the baseline of memory growth.
+const WARMUP_SHARE: f64 = 0.1;
+
+/// The largest growth of peak resident memory after warm-up that passes, as a share.
+pub const MAX_PEAK_RSS_GROWTH: f64 = 0.02;
+
+/// NaN or infinite values seen so far, by stream. Every step's buffers are checked whole, so a
+/// value that stays in a buffer for several steps counts once per step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct NonFiniteCounts {
+    /// Depth panoramas (`[render]`).
+    pub depth: u64,
+    /// Binaural spectrograms (`[audio]`).
+    pub spectrograms: u64,
+    /// Goal sounds of audio-goal episodes (`[audio]`).
+    pub goal_sounds: u64,
+    /// Every slot's step reward: its total and each of its terms.
+    pub rewards: u64,
+    /// Action logits, where the policy is a network.
+    pub policy_logits: u64,
+    /// State values, where the policy is a network.
+    pub policy_values: u64,
+}
+
+impl NonFiniteCounts {
+    pub fn total(&self) -> u64 {
+        self.depth
+            + self.spectrograms
+            + self.goal_sounds
+            + self.rewards
+            + self.policy_logits
+            + self.policy_values
+    }
+}
+
+/// What the audio cache holds at a sample.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct AudioCacheSample {
+    pub bytes: usize,
+    /// Its bound, `audio.listening.cache_mebibytes`, in bytes.
+    pub bound_bytes: u64,
+    pub responses: usize,
+    pub spectrograms: usize,
+}
+
+/// One sample of a soak.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SoakSample {
+    /// Seconds since stepping started (the world and engine are built before).
+    pub elapsed_seconds: f64,
+    pub steps: u64,
+    pub agent_steps: u64,
+    /// Episodes every slot has started, its first included.
+    pub episodes_started: u64,
+    /// Distinct scenes the slots' episodes have been in at the end of a step so far.
+    pub scenes_seen: usize,
+    /// Resident memory now; `None` where the platform does not say.
+    pub rss_bytes: Option<u64>,
+    /// Peak resident memory so far; 0 where the platform does not say.
+    pub peak_rss_bytes: u64,
+    /// Open file descriptors; `None` where the platform does not say.
+    pub open_file_handles: Option<u64>,
+    /// The audio cache, when the scenario hears.
+    pub audio_cache: Option<AudioCacheSample>,
+    /// NaN or infinite values seen so far.
+    pub non_finite: NonFiniteCounts,
+}
+
+/// Whether a soak passed: peak resident memory grew by at most [`MAX_PEAK_RSS_GROWTH`] from the
+/// first sample at or after warm-up to the last, and no value was NaN or infinite.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SoakVerdict {
+    pub warmup_seconds: f64,
+    /// Peak resident memory at the first sample at or after warm-up.
+    pub baseline_peak_rss_bytes: u64,
+    pub final_peak_rss_bytes: u64,
+    /// `(final − baseline) / baseline`; `None` when no sample follows the baseline or the
+    /// platform does not report peak memory.
+    pub peak_rss_growth: Option<f64>,
+    pub non_finite_values: u64,
+    pub passed: bool,
+    /// Why it failed, empty when it passed.
+    pub failures: Vec<String>,
+}
+
+/// What `vxn-engine bench --soak` reports.
+#[derive(Debug, Serialize)]
+pub struct SoakReport {
+    pub scenario: String,
+    pub agents: u32,
+    pub policy: String,
+    pub threads: usize,
+    pub minutes: f64,
+    pub sample_interval_seconds: f64,
+    /// Scenes of the training split the episodes are drawn from.
+    pub train_scenes: usize,
+    pub startup_seconds: f64,
+    /// Seconds spent checking for NaN and infinity over the whole soak.
+    pub check_seconds: f64,
+    /// Seconds spent stepping over the whole soak.
+    pub step_seconds: f64,
+    pub samples: Vec<SoakSample>,
+    pub verdict: SoakVerdict,
+}
+
+/// Judges a soak's `samples` (in time order) whose first `warmup_seconds` are warm-up.
+pub fn soak_verdict(samples: &[SoakSample], warmup_seconds: f64) -> SoakVerdict {
+    let baseline = samples
+        .iter()
+        .position(|sample| sample.elapsed_seconds >= warmup_seconds);
+    let last = samples.last();
+    let peak = |sample: Option<&SoakSample>| sample.map_or(0, |sample| sample.peak_rss_bytes);
+    let baseline_peak_rss_bytes = peak(baseline.map(|index| &samples[index]));
+    let final_peak_rss_bytes = peak(last);
+    let followed = baseline.is_some_and(|index| index + 1 < samples.len());
+    let peak_rss_growth = (followed && baseline_peak_rss_bytes > 0).then(|| {
+        (final_peak_rss_bytes as f64 - baseline_peak_rss_bytes as f64)
+            / baseline_peak_rss_bytes as f64
+    });
+    let non_finite_values = last.map_or(0, |sample| sample.non_finite.total());
+    let mut failures = Vec::new();
+    match peak_rss_growth {
+        None => failures.push(
+            "no peak memory growth: no sample after warm-up's, or no peak memory reported".into(),
+        ),
+        Some(growth) if growth > MAX_PEAK_RSS_GROWTH => failures.push(format!(
+            "peak RSS grew by {:.2} % after warm-up (at most {:.0} % passes)",
+            growth * 100.0,
+            MAX_PEAK_RSS_GROWTH * 100.0
+        )),
+        Some(_) => {}
+    }
+    if non_finite_values > 0 {
+        failures.push(format!("{non_finite_values} NaN or infinite values"));
+    }
+    SoakVerdict {
+        warmup_seconds,
+        baseline_peak_rss_bytes,
+        final_peak_rss_bytes,
+        peak_rss_growth,
+        non_finite_values,
+        passed: failures.is_empty(),
+        failures,
+    }
+}
+
+/// The time between samples of a soak of `duration`: a minute, or a tenth of the soak when it
+/// is shorter than ten minutes.
+pub fn sample_interval(duration: Duration) -> Duration {
+    SAMPLE_INTERVAL.min(duration / MIN_SAMPLES)
+}
+
+/// Steps the scenario's `[bench]` engine on streamed episodes for `minutes`, printing a line per
+/// sample as it is taken (to stderr with `json`, which prints the report as JSON on stdout);
+/// fails when the verdict does.
+pub fn soak(path: &Path, minutes: f64, json: bool) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        minutes.is_finite() && minutes > 0.0,
+        "--soak takes a positive number of minutes, not {minutes}"
+    );
+    let scenario = Scenario::load(path)?;
+    let mut progress: Box<dyn Write> = if json {
+        Box::new(std::io::stderr())
+    } else {
+        Box::new(std::io::stdout())
+    };
+    let report = soak_scenario(
+        &scenario,
+        Duration::from_secs_f64(minutes * 60.0),
+        &mut *progress,
+    )
+    .with_context(|| format!("soaking {}", path.display()))?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    }
+    let verdict = &report.verdict;
+    anyhow::ensure!(
+        verdict.passed,
+        "soak failed: {}",
+        verdict.failures.join("; ")
+    );
+    Ok(())
+}
+
+/// Soaks `scenario` for `duration`, writing the table of samples to `progress` as they are taken.
+pub fn soak_scenario(
+    scenario: &Scenario,
+    duration: Duration,
+    progress: &mut dyn Write,
+) -> anyhow::Result<SoakReport> {
+    let config = &scenario.bench;
+    if config.repeat_episodes {
+        writeln!(
+            progress,
+            "note: the soak streams new episodes; the scenario's bench.repeat_episodes is ignored"
+        )?;
+    }
+    let (mut engine, world_build_seconds, engine_build_seconds) = bench_engine(scenario, false)?;
+    let cache_bound_bytes = scenario
+        .audio
+        .as_ref()
+        .map(|audio| audio.listening.cache_mebibytes.saturating_mul(1 << 20));
+    let interval = sample_interval(duration);
+    writeln!(
+        progress,
+        "soak of {} for {:.1} min after a {:.1} s startup, a sample every {:.1} s; warm-up is \
+         the first {:.0} %",
+        scenario.name,
+        duration.as_secs_f64() / 60.0,
+        world_build_seconds + engine_build_seconds,
+        interval.as_secs_f64(),
+        WARMUP_SHARE * 100.0
+    )?;
+    writeln!(progress, "{}", SAMPLE_HEADER)?;
+    let mut health = NumericalHealth::default();
+    let mut samples = Vec::new();
+    let mut steps = 0_u64;
+    let mut step_seconds = 0.0;
+    let started = Instant::now();
+    let mut next_sample = Duration::ZERO;
+    loop {
+        let elapsed = started.elapsed();
+        if elapsed >= next_sample || elapsed >= duration {
+            let sample = health.sample(&engine, elapsed, steps, cache_bound_bytes);
+            writeln!(progress, "{}", sample_line(&sample))?;
+            progress.flush()?;
+            samples.push(sample);
+            while next_sample <= elapsed {
+                next_sample += interval;
+            }
+        }
+        if elapsed >= duration {
+            break;
+        }
+        let step_started = Instant::now();
+        engine.step()?;
+        step_seconds += step_started.elapsed().as_secs_f64();
+        steps += 1;
+        health.check(&mut engine);
+    }
+    let verdict = soak_verdict(&samples, duration.as_secs_f64() * WARMUP_SHARE);
+    writeln!(progress, "{}", verdict_line(&verdict))?;
+    Ok(SoakReport {
+        scenario: scenario.name.clone(),
+        agents: config.parallel_episodes,
+        policy: config.policy.to_string(),
+        threads: bevy_tasks::ComputeTaskPool::get().thread_num(),
+        minutes: duration.as_secs_f64() / 60.0,
+        sample_interval_seconds: interval.as_secs_f64(),
+        train_scenes: scenario.world.train_scenes,
+        startup_seconds: world_build_seconds + engine_build_seconds,
+        check_seconds: health.check_seconds,
+        step_seconds,
+        samples,
+        verdict,
+    })
+}
+
+/// What the soak accumulates over steps: NaN and infinity counts, the scenes seen, and the time
+/// the checks took.
+#[derive(Default)]
+struct NumericalHealth {
+    counts: NonFiniteCounts,
+    scenes: BTreeSet<SceneId>,
+    episodes_started: u64,
+    check_seconds: f64,
+}
+
+impl NumericalHealth {
+    /// Checks the buffers and rewards the step just taken left, reads the policy's counts, and
+    /// notes the slots' episodes and scenes.
+    fn check(&mut self, engine: &mut Engine) {
+        let started = Instant::now();
+        let world = &mut engine.app.world;
+        if let Some(visual) = world.get_resource::<VisualObservations>() {
+            self.counts.depth += count_non_finite(visual.panoramas.depth());
+        }
+        if let Some(audio) = world.get_resource::<AudioObservations>() {
+            self.counts.spectrograms += count_non_finite(&audio.spectrograms);
+            self.counts.goal_sounds += count_non_finite(&audio.goal_sounds);
+        }
+        if let Some(outputs) = world
+            .resource::<ActivePolicy>()
+            .policy()
+            .non_finite_outputs()
+        {
+            self.counts.policy_logits = outputs.logits;
+            self.counts.policy_values = outputs.values;
+        }
+        for reward in world.query::<&StepReward>().iter(world) {
+            let StepReward {
+                total,
+                success,
+                progress,
+                slack,
+                explore,
+            } = *reward;
+            self.counts.rewards += count_non_finite(&[total, success, progress, slack, explore]);
+        }
+        self.episodes_started = 0;
+        for active in world.query::<&ActiveEpisode>().iter(world) {
+            self.episodes_started += active.started_count;
+            if let Some(current) = &active.current {
+                self.scenes.insert(current.episode.scene);
+            }
+        }
+        self.check_seconds += started.elapsed().as_secs_f64();
+    }
+
+    /// A sample of `engine` after `steps` steps and `elapsed` time.
+    fn sample(
+        &self,
+        engine: &Engine,
+        elapsed: Duration,
+        steps: u64,
+        cache_bound_bytes: Option<u64>,
+    ) -> SoakSample {
+        let world = &engine.app.world;
+        let audio_cache = world
+            .get_resource::<AudioWorld>()
+            .zip(cache_bound_bytes)
+            .map(|(audio, bound_bytes)| {
+                let (bytes, responses, spectrograms) = audio.observer().cache_usage();
+                AudioCacheSample {
+                    bytes,
+                    bound_bytes,
+                    responses,
+                    spectrograms,
+                }
+            });
+        SoakSample {
+            elapsed_seconds: elapsed.as_secs_f64(),
+            steps,
+            agent_steps: engine.agent_steps(),
+            episodes_started: self.episodes_started,
+            scenes_seen: self.scenes.len(),
+            rss_bytes: rss_bytes(),
+            peak_rss_bytes: peak_rss_bytes(),
+            open_file_handles: open_file_handles(),
+            audio_cache,
+            non_finite: self.counts,
+        }
+    }
+}
+
+/// How many of `values` are NaN or infinite.
+fn count_non_finite(values: &[f32]) -> u64 {
+    values.iter().filter(|value| !value.is_finite()).count() as u64
+}
+
+const SAMPLE_HEADER: &str = "elapsed      steps  agent-steps  episodes  scenes   RSS MiB  peak MiB  \
+                             fds  audio cache MiB / bound (responses, spectrograms)  non-finite";
+
+fn mebibytes(bytes: u64) -> f64 {
+    bytes as f64 / f64::from(1 << 20)
+}
+
+/// One row of the sample table.
+fn sample_line(sample: &SoakSample) -> String {
+    let unavailable = || "unavailable".to_string();
+    let rss = sample
+        .rss_bytes
+        .map_or_else(unavailable, |bytes| format!("{:.1}", mebibytes(bytes)));
+    let handles = sample
+        .open_file_handles
+        .map_or_else(unavailable, |handles| handles.to_string());
+    let cache = sample.audio_cache.map_or_else(
+        || "no audio".to_string(),
+        |cache| {
+            format!(
+                "{:.1} / {:.0} ({}, {})",
+                mebibytes(cache.bytes as u64),
+                mebibytes(cache.bound_bytes),
+                cache.responses,
+                cache.spectrograms
+            )
+        },
+    );
+    format!(
+        "{:>7.2} min {:>5} {:>12} {:>9} {:>7} {:>9} {:>9.1} {:>4}  {:<51} {}",
+        sample.elapsed_seconds / 60.0,
+        sample.steps,
+        sample.agent_steps,
+        sample.episodes_started,
+        sample.scenes_seen,
+        rss,
+        mebibytes(sample.peak_rss_bytes),
+        handles,
+        cache,
+        sample.non_finite.total()
+    )
+}
+
+/// The verdict as the soak's last line.
+fn verdict_line(verdict: &SoakVerdict) -> String {
+    let growth = verdict.peak_rss_growth.map_or_else(
+        || "unknown".to_string(),
+        |growth| format!("{:+.2} %", growth * 100.0),
+    );
+    format!(
+        "verdict: {}: peak RSS {:.1} MiB after warm-up ({:.0} s), {:.1} MiB at the end ({growth}); \
+         {} NaN or infinite values{}",
+        if verdict.passed { "pass" } else { "FAIL" },
+        mebibytes(verdict.baseline_peak_rss_bytes),
+        verdict.warmup_seconds,
+        mebibytes(verdict.final_peak_rss_bytes),
+        verdict.non_finite_values,
+        if verdict.failures.is_empty() {
+            String::new()
+        } else {
+            format!(" ({})", verdict.failures.join("; "))
+        }
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A series of samples a minute apart whose peak memory is `peaks` (MiB).
+    fn series(peaks: &[u64]) -> Vec<SoakSample> {
+        peaks
+            .iter()
+            .enumerate()
+            .map(|(minute, &peak)| SoakSample {
+                elapsed_seconds: 60.0 * minute as f64,
+                steps: 10 * minute as u64,
+                agent_steps: 1000 * minute as u64,
+                episodes_started: 100 * minute as u64,
+                scenes_seen: 3,
+                rss_bytes: Some(peak << 20),
+                peak_rss_bytes: peak << 20,
+                open_file_handles: Some(5),
+                audio_cache: None,
+                non_finite: NonFiniteCounts::default(),
+            })
+            .collect()
+    }
+
+    #[test]
+    fn growth_is_measured_from_the_first_sample_after_warm_up() {
+        // Warm-up grows from 500 to 1000 MiB; afterwards 1 % more passes.
+        let verdict = soak_verdict(&series(&[500, 900, 1000, 1005, 1010]), 120.0);
+        assert_eq!(verdict.baseline_peak_rss_bytes, 1000 << 20);
+        assert!((verdict.peak_rss_growth.unwrap() - 0.01).abs() < 1e-12);
+        assert!(verdict.passed, "{verdict:?}");
+    }
+
+    #[test]
+    fn three_percent_growth_fails() {
+        let verdict = soak_verdict(&series(&[1000, 1000, 1010, 1030]), 60.0);
+        assert!((verdict.peak_rss_growth.unwrap() - 0.03).abs() < 1e-12);
+        assert!(!verdict.passed);
+        assert_eq!(verdict.failures.len(), 1, "{:?}", verdict.failures);
+    }
+
+    #[test]
+    fn a_nan_fails_a_flat_soak() {
+        let mut samples = series(&[1000, 1000, 1000]);
+        samples.last_mut().unwrap().non_finite.policy_values = 1;
+        let verdict = soak_verdict(&samples, 0.0);
+        assert_eq!(verdict.peak_rss_growth, Some(0.0));
+        assert_eq!(verdict.non_finite_values, 1);
+        assert!(!verdict.passed);
+    }
+
+    #[test]
+    fn a_soak_without_a_sample_after_warm_up_fails() {
+        let verdict = soak_verdict(&series(&[1000, 1000]), 60.0);
+        assert_eq!(verdict.peak_rss_growth, None);
+        assert!(!verdict.passed);
+    }
+
+    #[test]
+    fn short_soaks_sample_every_tenth_of_their_time() {
+        assert_eq!(
+            sample_interval(Duration::from_secs(3600)),
+            Duration::from_secs(60)
+        );
+        assert_eq!(
+            sample_interval(Duration::from_secs(6)),
+            Duration::from_millis(600)
+        );
+    }
+}
