@@ -101,3 +101,46 @@ impl ValueHead {
         self.projection.forward(context)?.squeeze(1)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use candle_core::Device;
+
+    use super::*;
+
+    #[test]
+    fn nan_and_infinite_outputs_are_counted_by_output() {
+        let logits = Tensor::new(
+            &[
+                [0.5_f32, f32::NAN, 1.0],
+                [f32::NEG_INFINITY, 2.0, f32::INFINITY],
+            ],
+            &Device::Cpu,
+        )
+        .unwrap();
+        let values = Tensor::new(&[f32::NAN, -3.0], &Device::Cpu).unwrap();
+        let output = PolicyOutput {
+            logits,
+            values,
+            history_entries: Tensor::zeros((2, 4), DType::F32, &Device::Cpu).unwrap(),
+        };
+        let counts = output.non_finite_counts().unwrap();
+        assert_eq!(
+            counts,
+            NonFiniteOutputs {
+                logits: 3,
+                values: 1
+            }
+        );
+        let mut total = NonFiniteOutputs::default();
+        total.add(counts);
+        total.add(counts);
+        assert_eq!(
+            total,
+            NonFiniteOutputs {
+                logits: 6,
+                values: 2
+            }
+        );
+    }
+}

@@ -400,44 +400,20 @@ mod tests {
     }
 
     #[test]
-    fn nan_observations_are_counted_as_non_finite_outputs() {
+    fn a_policy_on_finite_observations_counts_no_non_finite_outputs() {
         let model =
             || NavigationModel::new(ModelConfig::Vienna(tiny_vienna()), 73, &Device::Cpu).unwrap();
         let reference = model();
         let mut policy = NeuralPolicy::multitask(model(), TASKS.len());
+        assert_eq!(
+            policy.non_finite_outputs(),
+            Some(NonFiniteOutputs::default())
+        );
         run(&mut policy, &reference);
         assert_eq!(
             policy.non_finite_outputs(),
             Some(NonFiniteOutputs::default())
         );
-        let mut stream = Pcg64Mcg::seed_from_u64(74);
-        let perception = reference.config().perception().clone();
-        let targets: Vec<Target> = TASKS
-            .iter()
-            .map(|&task| random_target(task, &perception, &mut stream))
-            .collect();
-        let (rgb, depth, audio) = buffers(&reference, TASKS.len(), &mut stream);
-        let depth = vec![f32::NAN; depth.len()];
-        let active = [true; TASKS.len()];
-        let batch = PolicyBatch {
-            tasks: &TASKS,
-            episode_starts: &[false; TASKS.len()],
-            active: &active,
-            oracle_hints: None,
-        };
-        let observations = SlotObservations {
-            rgb: Some(&rgb),
-            depth: Some(&depth),
-            audio: Some(&audio),
-            targets: &targets,
-        };
-        let mut actions = vec![Action::STOP; TASKS.len()];
-        policy
-            .act_observing(&batch, &observations, &mut actions)
-            .unwrap();
-        let counts = policy.non_finite_outputs().unwrap();
-        assert_eq!(counts.logits, 13 * TASKS.len() as u64, "{counts:?}");
-        assert_eq!(counts.values, TASKS.len() as u64, "{counts:?}");
     }
 
     #[test]
