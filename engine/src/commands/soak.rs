@@ -501,6 +501,51 @@ mod tests {
     }
 
     #[test]
+    fn the_check_counts_non_finite_observations_and_rewards() {
+        let text = r#"
+name = "soak-check"
+seed = 2
+
+[world]
+train_scenes = 1
+val_unseen_scenes = 1
+
+[audio.acoustics]
+ray_count = 100
+image_source_order = 1
+max_duration_seconds = 0.3
+
+[audio.listening]
+response_block_points = 2
+
+[bench]
+parallel_episodes = 2
+"#;
+        let scenario = Scenario::parse(text, Path::new("soak-check.toml")).unwrap();
+        let (mut engine, _, _) = bench_engine(&scenario, false).unwrap();
+        engine.step().unwrap();
+        let mut health = NumericalHealth::default();
+        health.check(&mut engine);
+        assert_eq!(health.counts, NonFiniteCounts::default());
+        assert_eq!(health.episodes_started, 2);
+        let world = &mut engine.app.world;
+        world.resource_mut::<AudioObservations>().spectrograms[3] = f32::NAN;
+        for mut reward in world.query::<&mut StepReward>().iter_mut(world) {
+            reward.progress = f32::INFINITY;
+        }
+        health.check(&mut engine);
+        let expected = NonFiniteCounts {
+            spectrograms: 1,
+            rewards: 2,
+            ..NonFiniteCounts::default()
+        };
+        assert_eq!(health.counts, expected);
+        let sample = health.sample(&engine, Duration::from_secs(1), 1, Some(1 << 20));
+        assert_eq!(sample.non_finite.total(), 3);
+        assert!(sample.audio_cache.unwrap().bytes > 0);
+    }
+
+    #[test]
     fn short_soaks_sample_every_tenth_of_their_time() {
         assert_eq!(
             sample_interval(Duration::from_secs(3600)),
