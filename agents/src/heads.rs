@@ -21,6 +21,38 @@ pub struct PolicyOutput {
     pub history_entries: Tensor,
 }
 
+impl PolicyOutput {
+    /// How many of the logits and of the values are NaN or infinite.
+    pub fn non_finite_counts(&self) -> Result<NonFiniteOutputs> {
+        let count = |tensor: &Tensor| -> Result<u64> {
+            let values = tensor
+                .flatten_all()?
+                .to_dtype(DType::F32)?
+                .to_vec1::<f32>()?;
+            Ok(values.iter().filter(|value| !value.is_finite()).count() as u64)
+        };
+        Ok(NonFiniteOutputs {
+            logits: count(&self.logits)?,
+            values: count(&self.values)?,
+        })
+    }
+}
+
+/// Counts of NaN or infinite policy outputs, by output.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct NonFiniteOutputs {
+    pub logits: u64,
+    pub values: u64,
+}
+
+impl NonFiniteOutputs {
+    /// Adds `other`'s counts to these.
+    pub fn add(&mut self, other: NonFiniteOutputs) {
+        self.logits += other.logits;
+        self.values += other.values;
+    }
+}
+
 /// The action head (Eq. 10): `p_i = softmax_i(avg(C_t) W^p b_i)` over the 12 sub-view
 /// embeddings `b_i = [v_i, d_i, h_i]` and the STOP embedding `b_13 = 0`. Returns logits; the
 /// STOP logit is therefore exactly 0 and the moves are scored relative to it. The scores are
@@ -67,5 +99,48 @@ impl ValueHead {
     /// `[rows, d]` → `[rows]`.
     pub fn forward(&self, context: &Tensor) -> Result<Tensor> {
         self.projection.forward(context)?.squeeze(1)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use candle_core::Device;
+
+    use super::*;
+
+    #[test]
+    fn nan_and_infinite_outputs_are_counted_by_output() {
+        let logits = Tensor::new(
+            &[
+                [0.5_f32, f32::NAN, 1.0],
+                [f32::NEG_INFINITY, 2.0, f32::INFINITY],
+            ],
+            &Device::Cpu,
+        )
+        .unwrap();
+        let values = Tensor::new(&[f32::NAN, -3.0], &Device::Cpu).unwrap();
+        let output = PolicyOutput {
+            logits,
+            values,
+            history_entries: Tensor::zeros((2, 4), DType::F32, &Device::Cpu).unwrap(),
+        };
+        let counts = output.non_finite_counts().unwrap();
+        assert_eq!(
+            counts,
+            NonFiniteOutputs {
+                logits: 3,
+                values: 1
+            }
+        );
+        let mut total = NonFiniteOutputs::default();
+        total.add(counts);
+        total.add(counts);
+        assert_eq!(
+            total,
+            NonFiniteOutputs {
+                logits: 6,
+                values: 2
+            }
+        );
     }
 }

@@ -6,7 +6,7 @@ use crate::inputs::{NO_PREVIOUS_ACTION, Observations, StepInputs, Target, Target
 use crate::model::{ModelState, NavigationModel};
 use crate::policy::SlotObservations;
 use crate::vienna::ModuleTimings;
-use crate::{AgentError, AgentResult, Policy, PolicyBatch, PolicyOutput};
+use crate::{AgentError, AgentResult, NonFiniteOutputs, Policy, PolicyBatch, PolicyOutput};
 
 /// A learned policy acting greedily (argmax, as the paper tests): one multitask model for every
 /// task, or one single-task model per task, each with its per-slot memory. Every step is one
@@ -16,6 +16,8 @@ pub struct NeuralPolicy {
     members: Vec<Member>,
     /// The action each slot took last, [`NO_PREVIOUS_ACTION`] before its first.
     previous_actions: Vec<u32>,
+    /// NaN or infinite outputs of every step so far.
+    non_finite_outputs: NonFiniteOutputs,
 }
 
 struct Member {
@@ -82,6 +84,7 @@ impl NeuralPolicy {
             name,
             members,
             previous_actions: vec![NO_PREVIOUS_ACTION; slots],
+            non_finite_outputs: NonFiniteOutputs::default(),
         }
     }
 
@@ -150,6 +153,7 @@ impl NeuralPolicy {
                 observations,
                 &self.previous_actions,
             )?;
+            self.non_finite_outputs.add(output.non_finite_counts()?);
             let chosen = output.logits.argmax(1)?.to_vec1::<u32>()?;
             for (&slot, action) in rows.iter().zip(chosen) {
                 actions[slot] = Action(action as u8);
@@ -281,6 +285,10 @@ impl Policy for NeuralPolicy {
         Some(self.timings())
     }
 
+    fn non_finite_outputs(&self) -> Option<NonFiniteOutputs> {
+        Some(self.non_finite_outputs)
+    }
+
     fn act(&mut self, _batch: &PolicyBatch, _actions: &mut [Action]) -> AgentResult<()> {
         Err(self.cannot_act(AgentError::Input(
             "it reads observations: call act_observing".into(),
@@ -389,6 +397,23 @@ mod tests {
         assert_eq!(run(&mut again, &reference), first);
         // An idle slot keeps the action it had.
         assert_eq!(first[1][2], Action::STOP);
+    }
+
+    #[test]
+    fn a_policy_on_finite_observations_counts_no_non_finite_outputs() {
+        let model =
+            || NavigationModel::new(ModelConfig::Vienna(tiny_vienna()), 73, &Device::Cpu).unwrap();
+        let reference = model();
+        let mut policy = NeuralPolicy::multitask(model(), TASKS.len());
+        assert_eq!(
+            policy.non_finite_outputs(),
+            Some(NonFiniteOutputs::default())
+        );
+        run(&mut policy, &reference);
+        assert_eq!(
+            policy.non_finite_outputs(),
+            Some(NonFiniteOutputs::default())
+        );
     }
 
     #[test]
