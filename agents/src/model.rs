@@ -69,17 +69,37 @@ impl ModelConfig {
 
     /// Parameter counts of the network, without allocating its weights.
     pub fn parameter_counts(&self) -> AgentResult<ParameterCounts> {
+        Ok(ParameterCounts::new(
+            self.recorded_shapes()?
+                .iter()
+                .map(|(name, shape)| (name.clone(), shape.elem_count())),
+        ))
+    }
+
+    /// The name and shape of every variable the network asks for (parameters and batch-norm
+    /// running statistics), sorted by name, without allocating its weights: what a checkpoint
+    /// of it must hold.
+    pub fn variable_shapes(&self) -> AgentResult<Vec<(String, Vec<usize>)>> {
+        let mut shapes: Vec<(String, Vec<usize>)> = self
+            .recorded_shapes()?
+            .into_iter()
+            .map(|(name, shape)| (name, shape.dims().to_vec()))
+            .collect();
+        shapes.sort();
+        shapes.dedup();
+        Ok(shapes)
+    }
+
+    /// Builds the network on a backend that records every variable's name and shape and
+    /// allocates nothing.
+    fn recorded_shapes(&self) -> AgentResult<Vec<(String, Shape)>> {
         self.validate()?;
         let recorder = ShapeRecorder::default();
         let shapes = recorder.shapes.clone();
         let vb = VarBuilder::from_backend(Box::new(recorder), DType::F32, Device::Cpu);
         build(self, vb)?;
-        let shapes = shapes.lock().expect("not poisoned");
-        Ok(ParameterCounts::new(
-            shapes
-                .iter()
-                .map(|(name, shape)| (name.clone(), shape.elem_count())),
-        ))
+        let shapes = shapes.lock().expect("not poisoned").clone();
+        Ok(shapes)
     }
 }
 

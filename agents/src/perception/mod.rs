@@ -7,11 +7,12 @@ mod perception_config;
 mod target_embedding;
 
 pub use intra_modal_encoders::{IntraModalEncoders, SensorFeatures};
+pub(crate) use perception_config::check_sizes;
 /// The tests' tiny configurations spell out their convolutions too.
 #[cfg(test)]
 pub(crate) use perception_config::conv;
 pub use perception_config::{
-    EncoderConfig, ImageBackboneConfig, LanguageConfig, Modalities, PerceptionConfig,
-    TargetEmbeddingVariant,
+    EncoderConfig, ImageBackboneConfig, LanguageConfig, MAX_MODEL_SIZE, Modalities,
+    PerceptionConfig, TargetEmbeddingVariant,
 };
 pub use target_embedding::{TargetEmbedding, TargetEmbeddingEncoder};

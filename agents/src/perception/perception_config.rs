@@ -233,8 +233,47 @@ impl PerceptionConfig {
         self.modalities.audio || self.tasks.contains(&Task::AudioGoal)
     }
 
+    /// Every size of the perception with its name, for [`check_sizes`].
+    fn sizes(&self) -> Vec<(String, usize)> {
+        let layout = &self.observations;
+        let language = &self.language;
+        let mut sizes: Vec<(String, usize)> = [
+            ("hidden_size", self.hidden_size),
+            ("token_grid", self.encoders.token_grid),
+            ("vocabulary_size", language.vocabulary_size),
+            ("word_embedding_size", language.word_embedding_size),
+            ("instruction_tokens", language.instruction_tokens),
+            ("rgb height", layout.rgb.height),
+            ("rgb width", layout.rgb.width),
+            ("depth height", layout.depth.height),
+            ("depth width", layout.depth.width),
+            ("audio frequency_bins", layout.audio.frequency_bins),
+            ("audio time_frames", layout.audio.time_frames),
+        ]
+        .into_iter()
+        .map(|(name, value)| (name.to_owned(), value))
+        .collect();
+        let encoders = [
+            ("visual", &self.encoders.visual),
+            ("depth", &self.encoders.depth),
+        ];
+        for (encoder, backbone) in encoders {
+            match backbone {
+                ImageBackboneConfig::Compact { layers } => {
+                    sizes.extend(convolution_sizes(encoder, layers));
+                }
+                ImageBackboneConfig::ResNet50 { base_width } => {
+                    sizes.push((format!("{encoder} base_width"), *base_width));
+                }
+            }
+        }
+        sizes.extend(convolution_sizes("audio", &self.encoders.audio));
+        sizes
+    }
+
     /// Checks that the numbers fit together and the encoders fit the inputs.
     pub fn validate(&self) -> AgentResult<()> {
+        check_sizes(self.sizes())?;
         let fail = |message: String| Err(AgentError::Config(message));
         let d = self.hidden_size;
         if d == 0 || !d.is_multiple_of(2) {
@@ -263,20 +302,44 @@ impl PerceptionConfig {
             return fail(format!("language settings {language:?} are degenerate"));
         }
         let layout = &self.observations;
-        if layout.max_depth.is_nan() || layout.max_depth <= 0.0 {
-            return fail(format!("max_depth {} must be positive", layout.max_depth));
+        if !layout.max_depth.is_finite() || layout.max_depth <= 0.0 {
+            return fail(format!(
+                "max_depth {} must be positive and finite",
+                layout.max_depth
+            ));
         }
-        if self.has_visual_encoder() {
-            self.encoders
-                .visual
-                .feature_shape(3, layout.rgb)
-                .map_err(|message| AgentError::Config(format!("visual encoder: {message}")))?;
-        }
-        if self.modalities.depth {
-            self.encoders
-                .depth
-                .feature_shape(1, layout.depth)
-                .map_err(|message| AgentError::Config(format!("depth encoder: {message}")))?;
+        let grid = self.encoders.token_grid;
+        let image_encoders = [
+            (
+                self.has_visual_encoder(),
+                "visual",
+                &self.encoders.visual,
+                3,
+                layout.rgb,
+            ),
+            (
+                self.modalities.depth,
+                "depth",
+                &self.encoders.depth,
+                1,
+                layout.depth,
+            ),
+        ];
+        for (present, encoder, backbone, channels, size) in image_encoders {
+            if !present {
+                continue;
+            }
+            let (_, height, width) = backbone
+                .feature_shape(channels, size)
+                .map_err(|message| AgentError::Config(format!("{encoder} encoder: {message}")))?;
+            // The pooling onto the token grid is a dense [grid², height × width] matrix.
+            let pooling = (height * width).checked_mul(grid * grid);
+            if pooling.is_none_or(|elements| elements > MAX_POOLING_ELEMENTS) {
+                return fail(format!(
+                    "{encoder} encoder: pooling its {height}×{width} feature map onto a \
+                     {grid}×{grid} token grid takes more than {MAX_POOLING_ELEMENTS} weights"
+                ));
+            }
         }
         if self.has_audio_encoder() {
             CompactCnn::output_shape(
@@ -317,6 +380,43 @@ impl PerceptionConfig {
         )
         .expect("validated")
     }
+}
+
+/// The largest value any size of a model config may take (widths, depths, channels, kernels,
+/// strides, paddings, image sides, vocabulary and token counts, and the number of convolutions
+/// of an encoder): far above any network of this crate (the paper's largest size is its
+/// 2504-word vocabulary), and small enough that no product of a few sizes overflows and that a
+/// config read from a file cannot make validation or shape recording compute absurd shapes.
+pub const MAX_MODEL_SIZE: usize = 1 << 14;
+
+/// The most elements of the matrix pooling an image feature map onto the token grid (the
+/// paper's is 7 × 7 × 4², 784): it is built with the network, outside the checkpoint's weights.
+pub const MAX_POOLING_ELEMENTS: usize = 1 << 24;
+
+/// Fails on the first of the named `sizes` above [`MAX_MODEL_SIZE`].
+pub(crate) fn check_sizes(sizes: impl IntoIterator<Item = (String, usize)>) -> AgentResult<()> {
+    match sizes.into_iter().find(|(_, value)| *value > MAX_MODEL_SIZE) {
+        Some((name, value)) => Err(AgentError::Config(format!(
+            "{name} {value} is larger than the largest model size, {MAX_MODEL_SIZE}"
+        ))),
+        None => Ok(()),
+    }
+}
+
+/// The sizes of a compact CNN's convolutions (and their number), named after `encoder`.
+fn convolution_sizes(encoder: &str, layers: &[ConvLayerConfig]) -> Vec<(String, usize)> {
+    let mut sizes = vec![(format!("{encoder} convolution count"), layers.len())];
+    for (index, layer) in layers.iter().enumerate() {
+        for (name, value) in [
+            ("channels", layer.channels),
+            ("kernel", layer.kernel),
+            ("stride", layer.stride),
+            ("padding", layer.padding),
+        ] {
+            sizes.push((format!("{encoder} convolution {index} {name}"), value));
+        }
+    }
+    sizes
 }
 
 /// One convolution of a compact CNN.

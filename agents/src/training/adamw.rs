@@ -11,7 +11,7 @@ use candle_core::{DType, Device, Tensor, Var};
 use serde::{Deserialize, Serialize};
 use vxn_components::{ConfigChecks, ConfigError};
 
-use crate::checkpoint::{read_safetensors, write_safetensors};
+use crate::checkpoint::{finite_f32, read_safetensors, write_safetensors};
 use crate::{AgentError, AgentResult};
 
 /// The name of the step count in a saved state.
@@ -366,6 +366,8 @@ impl AdamW {
                         ),
                     ));
                 }
+                // A non-finite moment would turn every later update of the variable into NaN.
+                finite_f32(tensor, path, key)?;
                 Ok(tensor.clone())
             };
             moments.push((moment(FIRST_MOMENT)?, moment(SECOND_MOMENT)?));
@@ -841,9 +843,36 @@ mod tests {
         std::fs::write(&path, [3, 0, 0, 0, 0, 0, 0, 0, b'{', b'x', b'}']).unwrap();
         let error = load_error(&fitting, &path);
         assert!(error.contains("not a safetensors header"), "{error}");
+        std::fs::write(&path, b"").unwrap();
+        let error = load_error(&fitting, &path);
+        assert!(error.contains("shorter than its header"), "{error}");
         std::fs::remove_file(&path).unwrap();
         let error = load_error(&fitting, &path);
         assert!(error.contains("cannot read"), "{error}");
+    }
+
+    #[test]
+    fn a_non_finite_moment_is_refused_naming_the_tensor() {
+        let directory = tempfile::tempdir().unwrap();
+        let fitting: [(&str, &[f32]); 2] = [("weight", &[0.0, 0.0]), ("bias", &[0.0])];
+        for value in [f32::NAN, f32::INFINITY] {
+            let path = saved(
+                &directory.path().join("optimizer.safetensors"),
+                &[1.0, 2.0],
+                &[0.5],
+            );
+            rewrite(&path, |tensors| {
+                tensors.insert(
+                    format!("{SECOND_MOMENT}.weight"),
+                    Tensor::new(&[0.25f32, value], &Device::Cpu).unwrap(),
+                );
+            });
+            let error = load_error(&fitting, &path);
+            assert!(
+                error.contains("second_moment.weight holds") && error.contains("must be finite"),
+                "{error}"
+            );
+        }
     }
 
     #[test]

@@ -2,7 +2,7 @@ use serde::{Deserialize, Serialize};
 use vxn_components::Task;
 
 use crate::architecture::Preset;
-use crate::perception::PerceptionConfig;
+use crate::perception::{PerceptionConfig, check_sizes};
 use crate::{AgentError, AgentResult};
 
 /// VIENNA's hyper-parameters (§4.4 of the paper), everything the ablations vary.
@@ -75,6 +75,17 @@ impl ViennaConfig {
     /// Checks that the numbers fit together and the encoders fit the inputs.
     pub fn validate(&self) -> AgentResult<()> {
         self.perception.validate()?;
+        check_sizes(
+            [
+                ("attention_heads", self.attention_heads),
+                ("mlp_hidden_size", self.mlp_hidden_size),
+                ("integration_blocks", self.integration_blocks),
+                ("history_blocks", self.history_blocks),
+                ("planner_layers", self.planner_layers),
+                ("target_queries", self.target_queries),
+            ]
+            .map(|(name, value)| (name.to_owned(), value)),
+        )?;
         let fail = |message: String| Err(AgentError::Config(message));
         let d = self.perception.hidden_size;
         if self.attention_heads == 0 || !d.is_multiple_of(self.attention_heads) {
