@@ -73,12 +73,33 @@ impl MeasuredHead {
         };
         let bytes =
             std::fs::read(path).map_err(|source| error(format!("cannot read: {source}")))?;
-        let sofa = OpenOptions::new()
-            .sample_rate(sample_rate as f32)
-            .open_data(bytes)
-            .map_err(|source| error(format!("not a usable SOFA HRTF file: {source}")))?;
+        // sofar reports some malformed files (a truncated one, for instance) through winnow's
+        // parser assertions, which panic where debug assertions are on (the dev profile) and
+        // return errors otherwise; a panic there is a malformed file too.
+        let parsed = std::panic::catch_unwind(|| {
+            OpenOptions::new()
+                .sample_rate(sample_rate as f32)
+                .open_data(bytes)
+        })
+        .map_err(|_| error("not a usable SOFA HRTF file: the SOFA parser gave up on it".into()))?;
+        let sofa =
+            parsed.map_err(|source| error(format!("not a usable SOFA HRTF file: {source}")))?;
         if sofa.filter_len() == 0 {
             return Err(error("the file holds no impulse responses".into()));
+        }
+        let hrtf = sofa.hrtf();
+        let arrays = [
+            ("Data.IR", &hrtf.data_ir),
+            ("Data.Delay", &hrtf.data_delay),
+            ("SourcePosition", &hrtf.source_position),
+        ];
+        for (name, array) in arrays {
+            if let Some(index) = array.values.iter().position(|value| !value.is_finite()) {
+                return Err(error(format!(
+                    "{name} holds {} at index {index}; its values must be finite",
+                    array.values[index]
+                )));
+            }
         }
         Ok(Self { sofa })
     }

@@ -40,6 +40,12 @@ pub enum SoundError {
     },
     #[error("{path}: the file holds no samples")]
     Empty { path: PathBuf },
+    #[error("{path}: sample {index} of the first channel is {value}; samples must be finite")]
+    NonFinite {
+        path: PathBuf,
+        index: usize,
+        value: f32,
+    },
 }
 
 /// One looping sound at the bank's sample rate.
@@ -189,6 +195,13 @@ fn read_wav(path: &Path, sample_rate: u32) -> Result<Vec<f32>, SoundError> {
     if samples.is_empty() {
         return Err(SoundError::Empty {
             path: path.to_owned(),
+        });
+    }
+    if let Some(index) = samples.iter().position(|sample| !sample.is_finite()) {
+        return Err(SoundError::NonFinite {
+            path: path.to_owned(),
+            index,
+            value: samples[index],
         });
     }
     Ok(samples)
@@ -544,6 +557,117 @@ mod tests {
         assert!(message.contains("missing.wav"), "{message}");
         let (error, _) = error_for("teapot", &empty);
         assert!(matches!(error, SoundError::UnknownName { .. }));
+        std::fs::remove_dir_all(directory).unwrap();
+    }
+
+    /// A 16 kHz mono WAV file of `samples` in `format` (16-bit integers or 32-bit floats).
+    fn wav_bytes(format: hound::SampleFormat, samples: &[f32]) -> Vec<u8> {
+        let spec = hound::WavSpec {
+            channels: 1,
+            sample_rate: 16_000,
+            bits_per_sample: if format == hound::SampleFormat::Float {
+                32
+            } else {
+                16
+            },
+            sample_format: format,
+        };
+        let mut bytes = std::io::Cursor::new(Vec::new());
+        let mut writer = hound::WavWriter::new(&mut bytes, spec).unwrap();
+        for &sample in samples {
+            match format {
+                hound::SampleFormat::Float => writer.write_sample(sample).unwrap(),
+                hound::SampleFormat::Int => writer.write_sample((sample * 1000.0) as i16).unwrap(),
+            }
+        }
+        writer.finalize().unwrap();
+        bytes.into_inner()
+    }
+
+    /// The error of reading `bytes` as the chair's sound from a file called `name`.
+    fn read_error(directory: &Path, name: &std::ffi::OsStr, bytes: &[u8]) -> String {
+        let path = directory.join(name);
+        std::fs::write(&path, bytes).unwrap();
+        let overrides = BTreeMap::from([("chair".to_owned(), path)]);
+        let bank = SoundBank::synthesized(16_000).unwrap();
+        bank.with_overrides(&overrides).unwrap_err().to_string()
+    }
+
+    /// The offset of the data chunk's length in a WAV file written by hound.
+    fn data_length_offset(bytes: &[u8]) -> usize {
+        bytes
+            .windows(4)
+            .position(|window| window == b"data")
+            .unwrap()
+            + 4
+    }
+
+    #[test]
+    fn malformed_wav_files_are_errors_that_name_the_file_and_the_fault() {
+        let directory = temporary_directory("malformed");
+        let error = |name: &str, bytes: &[u8]| read_error(&directory, name.as_ref(), bytes);
+        let valid = wav_bytes(hound::SampleFormat::Int, &[0.1, 0.2, -0.3, 0.4]);
+
+        let message = error("empty.wav", &[]);
+        assert!(
+            message.contains("empty.wav: not a readable WAV file"),
+            "{message}"
+        );
+        let message = error("cut.wav", &valid[..valid.len() - 3]);
+        assert!(
+            message.contains("cut.wav: not a readable WAV file"),
+            "{message}"
+        );
+        let message = error("header-cut.wav", &valid[..20]);
+        assert!(
+            message.contains("header-cut.wav: not a readable WAV file"),
+            "{message}"
+        );
+        let mut wrong_magic = valid.clone();
+        wrong_magic[..4].copy_from_slice(b"RIFX");
+        let message = error("magic.wav", &wrong_magic);
+        assert!(
+            message.contains("magic.wav: not a readable WAV file"),
+            "{message}"
+        );
+
+        // A data chunk claiming 4 GiB over 8 bytes of samples: the reader must stop at the
+        // end of the file rather than allocate what the header claims.
+        let mut huge = valid.clone();
+        let offset = data_length_offset(&huge);
+        huge[offset..offset + 4].copy_from_slice(&0xffff_fff0u32.to_le_bytes());
+        let message = error("huge.wav", &huge);
+        assert!(
+            message.contains("huge.wav: not a readable WAV file"),
+            "{message}"
+        );
+
+        for value in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+            let bytes = wav_bytes(hound::SampleFormat::Float, &[0.5, -0.25, value, 0.0]);
+            let message = error("non-finite.wav", &bytes);
+            assert!(
+                message.contains("non-finite.wav: sample 2 of the first channel is")
+                    && message.contains("must be finite"),
+                "{message}"
+            );
+        }
+        std::fs::remove_dir_all(directory).unwrap();
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_wav_file_under_a_non_utf8_path_is_named() {
+        use std::os::unix::ffi::OsStrExt;
+        let directory = temporary_directory("non-utf8");
+        let message = read_error(
+            &directory,
+            std::ffi::OsStr::from_bytes(b"ch\xffair.wav"),
+            b"RIFF",
+        );
+        assert!(
+            message.contains("ch\u{fffd}air.wav: not a readable WAV file"),
+            "{message}"
+        );
         std::fs::remove_dir_all(directory).unwrap();
     }
 }

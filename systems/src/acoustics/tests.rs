@@ -869,3 +869,45 @@ fn a_file_that_is_not_sofa_is_an_error_naming_it() {
     assert!(message.contains("missing.sofa: cannot read"), "{message}");
     std::fs::remove_dir_all(&directory).unwrap();
 }
+
+#[test]
+fn empty_truncated_and_mislabelled_sofa_files_are_errors_naming_them() {
+    let kemar = std::fs::read(KEMAR_SOFA)
+        .unwrap_or_else(|error| panic!("{KEMAR_SOFA}: {error} (apt install libmysofa1)"));
+    let directory = std::env::temp_dir().join(format!("vxn-hrtf-bad-{}", std::process::id()));
+    std::fs::create_dir_all(&directory).unwrap();
+    let mut wrong_magic = kemar.clone();
+    // The HDF5 signature is \x89HDF\r\n\x1a\n; a PNG's differs in its second to fourth bytes.
+    wrong_magic[1..4].copy_from_slice(b"PNG");
+    let cases: [(&str, &[u8]); 4] = [
+        ("empty.sofa", &[]),
+        ("signature-only.sofa", &kemar[..8]),
+        ("half.sofa", &kemar[..kemar.len() / 2]),
+        ("png.sofa", &wrong_magic),
+    ];
+    for (name, bytes) in cases {
+        let path = directory.join(name);
+        std::fs::write(&path, bytes).unwrap();
+        let message = match MeasuredHead::open(&path, 16_000) {
+            Ok(_) => panic!("{name} was read as a SOFA file"),
+            Err(error) => error.to_string(),
+        };
+        assert!(
+            message.starts_with(&format!("{}: ", path.display())),
+            "{message}"
+        );
+        assert!(message.contains("not a usable SOFA HRTF file"), "{message}");
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::ffi::OsStrExt;
+        let path = directory.join(std::ffi::OsStr::from_bytes(b"he\xffad.sofa"));
+        std::fs::write(&path, &kemar[..100]).unwrap();
+        let message = MeasuredHead::open(&path, 16_000).err().unwrap().to_string();
+        assert!(
+            message.starts_with("he\u{fffd}ad.sofa") || message.contains("/he\u{fffd}ad.sofa: "),
+            "{message}"
+        );
+    }
+    std::fs::remove_dir_all(&directory).unwrap();
+}
