@@ -190,8 +190,10 @@ impl Scenario {
         let mut checks = ConfigChecks::default();
         checks.require("name", !self.name.trim().is_empty(), "a non-empty name");
         checks.nested("world", self.world.validate(&self.splits_with_scenes()));
-        checks.nested("navigation", self.navigation.validate(&self.agent));
+        // The body first: the navigation grid is checked against it, so a bad body (a NaN
+        // height) is named as itself rather than as the navigation key it bounds.
         checks.nested("agent", self.agent.validate());
+        checks.nested("navigation", self.navigation.validate(&self.agent));
         checks.nested("rules", self.rules.validate());
         checks.nested("reward", self.reward.validate());
         checks.nested("episodes", self.episodes.validate());
@@ -500,6 +502,100 @@ mod tests {
         assert!(
             nothing_rendered.to_string().contains("rgb and depth off"),
             "{nothing_rendered}"
+        );
+    }
+
+    /// Every float key of a scenario with every optional table, as dotted keys.
+    fn float_keys(table: &toml::Table, prefix: &str, keys: &mut Vec<String>) {
+        for (key, value) in table {
+            let dotted = format!("{prefix}{key}");
+            match value {
+                toml::Value::Float(_) => keys.push(dotted),
+                toml::Value::Table(inner) => float_keys(inner, &format!("{dotted}."), keys),
+                _ => {}
+            }
+        }
+    }
+
+    /// `table` with the value at `dotted_key` replaced by `value`.
+    fn with_value(table: &toml::Table, dotted_key: &str, value: f64) -> toml::Table {
+        let mut table = table.clone();
+        let mut inner = &mut table;
+        let mut parts: Vec<&str> = dotted_key.split('.').collect();
+        let last = parts.pop().expect("a key");
+        for part in parts {
+            inner = inner
+                .get_mut(part)
+                .and_then(toml::Value::as_table_mut)
+                .expect("a table");
+        }
+        inner.insert(last.to_owned(), toml::Value::Float(value));
+        table
+    }
+
+    #[test]
+    fn nan_and_infinity_are_rejected_in_every_float_key_with_the_key_named() {
+        let full = parse("name = \"x\"\n[render]\n[audio]\n[train]\n").unwrap();
+        let document: toml::Table = toml::from_str(&toml::to_string(&full).unwrap()).unwrap();
+        let mut keys = Vec::new();
+        float_keys(&document, "", &mut keys);
+        assert!(keys.len() > 20, "only {} float keys: {keys:?}", keys.len());
+        for key in &keys {
+            for value in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                let text = toml::to_string(&with_value(&document, key, value)).unwrap();
+                let error = match parse(&text) {
+                    Ok(_) => panic!("{key} = {value} was accepted"),
+                    Err(error) => error,
+                };
+                // The key itself, or the value holding it when the two are checked together
+                // (a `{ min, max }` range).
+                let named = error.key.clone().unwrap_or_default();
+                assert!(
+                    named == *key || key.starts_with(&format!("{named}.")),
+                    "{key}: {error}"
+                );
+                let message = error.to_string();
+                assert!(message.contains("scenarios/test.toml"), "{message}");
+                assert!(error.location.is_some(), "{key}: {message}");
+            }
+        }
+    }
+
+    #[test]
+    fn an_empty_or_non_utf8_file_is_named_with_what_is_wrong() {
+        let directory = tempfile::tempdir().unwrap();
+        let empty = directory.path().join("empty.toml");
+        std::fs::write(&empty, "").unwrap();
+        let message = Scenario::load(&empty).unwrap_err().to_string();
+        assert!(message.contains("empty.toml"), "{message}");
+        assert!(message.contains("name"), "{message}");
+        let binary = directory.path().join("binary.toml");
+        std::fs::write(&binary, b"name = \"caf\xe9\"\n").unwrap();
+        let message = Scenario::load(&binary).unwrap_err().to_string();
+        assert!(message.contains("binary.toml"), "{message}");
+        assert!(message.contains("UTF-8"), "{message}");
+        let truncated = directory.path().join("truncated.toml");
+        std::fs::write(&truncated, "name = \"x\"\n[run]\nparallel_episodes = ").unwrap();
+        let error = Scenario::load(&truncated).unwrap_err();
+        assert!(error.to_string().contains("truncated.toml"), "{error}");
+        assert_eq!(error.location.map(|(line, _)| line), Some(3), "{error}");
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_non_utf8_path_is_named() {
+        use std::os::unix::ffi::OsStrExt;
+        let directory = tempfile::tempdir().unwrap();
+        let path = directory
+            .path()
+            .join(std::ffi::OsStr::from_bytes(b"sc\xffenario.toml"));
+        let message = Scenario::load(&path).unwrap_err().to_string();
+        assert!(message.contains("sc\u{fffd}enario.toml"), "{message}");
+        std::fs::write(&path, "name = \"x\"\n[rules]\nmax_steps = 0\n").unwrap();
+        let message = Scenario::load(&path).unwrap_err().to_string();
+        assert!(
+            message.contains("sc\u{fffd}enario.toml") && message.contains("rules.max_steps"),
+            "{message}"
         );
     }
 

@@ -471,6 +471,100 @@ fn numbers_out_of_f32_range_are_refused_on_reading() {
     assert_eq!(field, "episodes[0].start_position[2]");
 }
 
+/// The text of `task`'s sample file with the first start position's x coordinate written as
+/// `number`, which JSON values cannot express (so the edit is made on the text).
+fn with_first_coordinate(directory: &Path, task: Task, number: &str) -> std::path::PathBuf {
+    let path = edited(directory, task, |json| {
+        json["episodes"][0]["start_position"][0] = serde_json::json!(123.25);
+    });
+    let mut text = String::new();
+    GzDecoder::new(std::fs::File::open(&path).unwrap())
+        .read_to_string(&mut text)
+        .unwrap();
+    assert_eq!(text.matches("123.25").count(), 1);
+    write_gzip(&path, text.replace("123.25", number).as_bytes());
+    path
+}
+
+#[test]
+fn non_finite_numbers_are_refused_naming_the_file_and_the_place() {
+    let directory = tempfile::tempdir().unwrap();
+    for number in ["NaN", "Infinity", "-Infinity", "nan", "inf"] {
+        let path = with_first_coordinate(directory.path(), Task::AudioGoal, number);
+        let error = read(&path, Task::AudioGoal).unwrap_err();
+        assert!(
+            matches!(error, DatasetError::NotJson { .. }),
+            "{number}: {error}"
+        );
+        assert!(error.to_string().contains("edited.json.gz"), "{error}");
+    }
+    // A number too large for a double (which would read as infinity) is refused by the parser.
+    let path = with_first_coordinate(directory.path(), Task::AudioGoal, "-1e999");
+    let error = read(&path, Task::AudioGoal).unwrap_err();
+    assert!(
+        error.to_string().contains("edited.json.gz") && error.to_string().contains("out of range"),
+        "{error}"
+    );
+}
+
+#[test]
+fn empty_and_non_utf8_files_are_named_errors() {
+    let directory = tempfile::tempdir().unwrap();
+    let empty = directory.path().join("empty.json.gz");
+    std::fs::write(&empty, b"").unwrap();
+    let error = read(&empty, Task::Vln).unwrap_err();
+    assert!(matches!(error, DatasetError::NotGzip { .. }), "{error}");
+    assert!(error.to_string().contains("empty.json.gz"), "{error}");
+
+    let nothing_inside = directory.path().join("nothing-inside.json.gz");
+    write_gzip(&nothing_inside, b"");
+    let error = read(&nothing_inside, Task::Vln).unwrap_err();
+    assert!(matches!(error, DatasetError::NotJson { .. }), "{error}");
+    assert!(
+        error.to_string().contains("nothing-inside.json.gz"),
+        "{error}"
+    );
+
+    let good = written(directory.path(), Task::Vln);
+    let mut json = Vec::new();
+    GzDecoder::new(std::fs::File::open(&good).unwrap())
+        .read_to_end(&mut json)
+        .unwrap();
+    let quote = json
+        .windows(3)
+        .position(|window| window == b"\"vx")
+        .unwrap();
+    json.insert(quote + 1, 0xff);
+    let binary = directory.path().join("binary.json.gz");
+    write_gzip(&binary, &json);
+    let error = read(&binary, Task::Vln).unwrap_err();
+    assert!(matches!(error, DatasetError::NotJson { .. }), "{error}");
+    assert!(error.to_string().contains("binary.json.gz"), "{error}");
+}
+
+#[cfg(unix)]
+#[test]
+fn a_file_under_a_non_utf8_path_is_named() {
+    use std::os::unix::ffi::OsStrExt;
+    let directory = tempfile::tempdir().unwrap();
+    let good = written(directory.path(), Task::ImageGoal);
+    let path = directory
+        .path()
+        .join(std::ffi::OsStr::from_bytes(b"epi\xffsodes.json.gz"));
+    let bytes = std::fs::read(&good).unwrap();
+    std::fs::write(&path, &bytes[..bytes.len() - 10]).unwrap();
+    let error = read(&path, Task::ImageGoal).unwrap_err();
+    assert!(
+        error.to_string().contains("epi\u{fffd}sodes.json.gz"),
+        "{error}"
+    );
+    std::fs::write(&path, &bytes).unwrap();
+    assert_eq!(
+        read(&path, Task::ImageGoal).unwrap(),
+        episode_file(Task::ImageGoal)
+    );
+}
+
 #[test]
 fn wrong_values_are_refused_on_reading() {
     let directory = tempfile::tempdir().unwrap();

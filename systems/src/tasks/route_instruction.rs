@@ -59,6 +59,15 @@ impl InstructionConfig {
         for (key, value) in positive {
             checks.positive(key, f64::from(value));
         }
+        // Each angle is checked alone first, so that a NaN is named where it is written.
+        let angles = [
+            ("min_turn_degrees", self.min_turn_degrees),
+            ("slight_turn_degrees", self.slight_turn_degrees),
+            ("around_turn_degrees", self.around_turn_degrees),
+        ];
+        for (key, value) in angles {
+            checks.number(key, f64::from(value), 0.0, 180.0);
+        }
         let ordered = 0.0 <= self.min_turn_degrees
             && self.min_turn_degrees <= self.slight_turn_degrees
             && self.slight_turn_degrees <= self.around_turn_degrees
