@@ -1,6 +1,7 @@
 //! The `vxn-engine` binary as a user meets it: clear errors for bad scenarios (no panics, outputs
 //! left intact) and the same bytes whatever the thread count.
 
+use std::ffi::OsStr;
 use std::path::Path;
 
 mod support;
@@ -75,6 +76,18 @@ fn bad_scenarios_fail_with_the_place_named_and_leave_outputs_intact() {
             "line 3",
             "run.record_images",
         ),
+        (
+            "nan.toml",
+            "name = \"x\"\n[rules]\nsuccess_distance = nan\n",
+            "line 3",
+            "rules.success_distance",
+        ),
+        (
+            "infinity.toml",
+            "name = \"x\"\n[reward]\nprogress = -inf\n",
+            "line 3",
+            "reward.progress",
+        ),
     ];
     for (file, text, place, key) in cases {
         let path = write_scenario(directory.path(), file, text);
@@ -117,6 +130,102 @@ fn bad_scenarios_fail_with_the_place_named_and_leave_outputs_intact() {
         std::fs::read_to_string(output.join("report.json")).unwrap(),
         "earlier report"
     );
+}
+
+/// Runs `vxn-engine run` with `arguments` before `--output OUTPUT`, and checks that it exits
+/// with code 1 naming `file` and saying `expected`, without a panic.
+fn assert_run_fails(arguments: &[&OsStr], output: &Path, file: &str, expected: &str) {
+    let mut all: Vec<&OsStr> = vec![OsStr::new("run")];
+    all.extend_from_slice(arguments);
+    all.extend([OsStr::new("--output"), output.as_os_str()]);
+    let result = vxn_engine(&all, "2");
+    let stderr = String::from_utf8_lossy(&result.stderr);
+    assert_eq!(result.status.code(), Some(1), "{file}: {stderr}");
+    assert!(
+        stderr.contains(file) && stderr.contains(expected),
+        "expected {file} and {expected:?} in: {stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
+
+#[test]
+fn bad_input_files_fail_with_the_file_named_and_leave_outputs_intact() {
+    let directory = tempfile::tempdir().unwrap();
+    let output = directory.path().join("out");
+    std::fs::create_dir_all(&output).unwrap();
+    std::fs::write(output.join("report.json"), "earlier report").unwrap();
+
+    // Scenario files that are empty, not UTF-8, or under a path that is not UTF-8.
+    let empty = directory.path().join("empty.toml");
+    std::fs::write(&empty, "").unwrap();
+    assert_run_fails(&[empty.as_os_str()], &output, "empty.toml", "name");
+    let latin1 = directory.path().join("latin1.toml");
+    std::fs::write(&latin1, b"name = \"caf\xe9\"\n").unwrap();
+    assert_run_fails(&[latin1.as_os_str()], &output, "latin1.toml", "UTF-8");
+    #[cfg(unix)]
+    {
+        use std::os::unix::ffi::OsStrExt;
+        let odd_path = directory
+            .path()
+            .join(OsStr::from_bytes(b"odd\xffname.toml"));
+        std::fs::write(&odd_path, "name = \"x\"\n[rules]\nmax_steps = 0\n").unwrap();
+        assert_run_fails(
+            &[odd_path.as_os_str()],
+            &output,
+            "odd\u{fffd}name.toml",
+            "rules.max_steps",
+        );
+    }
+
+    // A truncated episode file in the scenario's dataset directory.
+    let dataset = directory.path().join("dataset");
+    let episodes = vxn_engine::dataset::episode_file_path(
+        &dataset,
+        vxn_components::Task::ImageGoal,
+        vxn_components::Split::ValSeen,
+    );
+    std::fs::create_dir_all(episodes.parent().unwrap()).unwrap();
+    std::fs::write(&episodes, [0x1f, 0x8b, 0x08, 0x00, 0x00]).unwrap();
+    let scenario = write_scenario(
+        directory.path(),
+        "with_dataset.toml",
+        &format!(
+            "{SMALL}dataset = {:?}\ntasks = [\"image_goal\"]\nsplits = [\"val_seen\"]\n",
+            dataset.display().to_string()
+        ),
+    );
+    assert_run_fails(
+        &[OsStr::new(&scenario)],
+        &output,
+        &episodes.display().to_string(),
+        "gzip",
+    );
+
+    // A checkpoint whose weights file is empty.
+    let checkpoint = directory.path().join("model.safetensors");
+    std::fs::write(&checkpoint, "").unwrap();
+    let small = write_scenario(directory.path(), "small.toml", SMALL);
+    let policy = format!("checkpoint:{}", checkpoint.display());
+    assert_run_fails(
+        &[
+            OsStr::new(&small),
+            OsStr::new("--policy"),
+            OsStr::new(&policy),
+        ],
+        &output,
+        "model",
+        "cannot read",
+    );
+
+    assert_eq!(
+        std::fs::read_to_string(output.join("report.json")).unwrap(),
+        "earlier report"
+    );
+    let written: Vec<_> = std::fs::read_dir(&output)
+        .unwrap()
+        .map(|entry| entry.unwrap().file_name())
+        .collect();
+    assert_eq!(written, ["report.json"], "nothing else is written");
 }
 
 #[test]

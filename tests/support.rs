@@ -1,5 +1,6 @@
 //! Shared by the integration tests: a small scenario that runs quickly in the dev profile.
 
+use std::ffi::OsStr;
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -47,10 +48,11 @@ pub fn random_engine_on_training_episodes<'a>(
         .locomotion(scenario.bench.locomotion)
 }
 
-/// Runs the `vxn-engine` binary with `arguments` on `threads` rayon threads.
+/// Runs the `vxn-engine` binary with `arguments` (strings, or paths that need not be UTF-8) on
+/// `threads` rayon threads.
 // Every test binary includes this module; not all of them run the binary.
 #[allow(dead_code)]
-pub fn vxn_engine(arguments: &[&str], threads: &str) -> Output {
+pub fn vxn_engine<Argument: AsRef<OsStr>>(arguments: &[Argument], threads: &str) -> Output {
     Command::new(env!("CARGO_BIN_EXE_vxn-engine"))
         .args(arguments)
         .env("RAYON_NUM_THREADS", threads)
