@@ -224,14 +224,19 @@ impl Mutator {
         }
     }
 
-    /// Replaces the number nearest after a random position with a dictionary token, so that
+    /// Replaces the number nearest after a random position (or the first, past the last) with a dictionary token, so that
     /// numeric fields receive `nan`, `inf`, `-0`, huge and negative values.
     fn replace_number(&mut self, data: &mut Vec<u8>) {
+        // The first digit at or after a random position, wrapping around to the start.
         let start = self.position(data.len());
-        let Some(offset) = data[start..].iter().position(u8::is_ascii_digit) else {
+        let Some(mut first) = data[start..]
+            .iter()
+            .position(u8::is_ascii_digit)
+            .map(|offset| start + offset)
+            .or_else(|| data.iter().position(u8::is_ascii_digit))
+        else {
             return;
         };
-        let mut first = start + offset;
         while first > 0 && is_number_byte(data[first - 1]) {
             first -= 1;
         }
