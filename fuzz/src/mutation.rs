@@ -224,8 +224,9 @@ impl Mutator {
         }
     }
 
-    /// Replaces the number nearest after a random position (or the first, past the last) with a dictionary token, so that
-    /// numeric fields receive `nan`, `inf`, `-0`, huge and negative values.
+    /// Replaces the number nearest after a random position (or the first, past the last) with
+    /// a dictionary token, so that numeric fields receive `nan`, `inf`, `-0`, huge and negative
+    /// values.
     fn replace_number(&mut self, data: &mut Vec<u8>) {
         // The first digit at or after a random position, wrapping around to the start.
         let start = self.position(data.len());
