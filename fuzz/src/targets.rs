@@ -344,7 +344,7 @@ impl Target for SofaTarget {
 
     fn read(&self, input: &Input, work: &Path) -> Result<(), String> {
         // The sample rate is a pure function of the input, so that a finding reproduces.
-        let resample = input.parts[0].len() % 4 == 0;
+        let resample = input.parts[0].len().is_multiple_of(4);
         let rate = if resample { 16_000 } else { SOFA_NATIVE_RATE };
         MeasuredHead::open(&work.join("head.sofa"), rate)
             .map(drop)

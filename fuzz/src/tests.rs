@@ -3,7 +3,9 @@
 
 use std::path::Path;
 
-use crate::targets::{Input, InputFile, TARGET_NAMES, Target, target};
+use vxn_systems::system_packages::skip_or_fail_without;
+
+use crate::targets::{INSTALLED_SOFA, Input, InputFile, TARGET_NAMES, Target, target};
 use crate::worker::{
     Budget, FindingKind, WorkerOptions, load_finding, normalise_message, run_worker,
 };
@@ -42,6 +44,10 @@ fn executions_in_test(name: &str) -> u64 {
 #[test]
 fn every_target_accepts_its_seeds_and_survives_a_short_seeded_run() {
     for name in TARGET_NAMES {
+        if name == "sofa" && !Path::new(INSTALLED_SOFA).exists() {
+            skip_or_fail_without("libmysofa1", &format!("{INSTALLED_SOFA} is missing"));
+            continue;
+        }
         let target = target(name).unwrap();
         let findings = tempfile::tempdir().unwrap();
         let summary = short_run(target.as_ref(), executions_in_test(name), findings.path());
@@ -63,9 +69,16 @@ fn every_target_accepts_its_seeds_and_survives_a_short_seeded_run() {
             findings.keep().display()
         );
         // The mutants reached the readers' checks: several kinds of error, every one naming
-        // the file (an unnamed error would be a finding).
+        // the file (an unnamed error would be a finding). In the dev profile sofar's parser
+        // (winnow) turns malformed input into debug-assertion panics, which `MeasuredHead::open`
+        // reports as one kind of error, so the SOFA target shows a single kind there.
+        let kinds = if name == "sofa" && cfg!(debug_assertions) {
+            1
+        } else {
+            3
+        };
         assert!(
-            summary.messages.len() >= 3,
+            summary.messages.len() >= kinds,
             "{name}: {:?}",
             summary.messages
         );

@@ -12,8 +12,7 @@ pub mod oracle;
 pub mod render;
 pub mod reward;
 pub mod scene;
-#[cfg(test)]
-mod system_packages;
+pub mod system_packages;
 pub mod tasks;
 mod triangle_bvh;
 

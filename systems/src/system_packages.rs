@@ -1,5 +1,6 @@
 //! What a test does when a system package it needs (Mesa's lavapipe, the KEMAR HRTF set) is
-//! missing: skip visibly on a developer's machine, fail under CI.
+//! missing: skip visibly on a developer's machine, fail under CI. Public for the tests of the
+//! crates above this one.
 
 use std::io::Write;
 
@@ -13,7 +14,7 @@ const CI: &str = "CI";
 ///
 /// The line is written to the standard error handle rather than with `eprintln!`, which the test
 /// harness captures and hides for passing tests.
-pub(crate) fn skip_or_fail_without(package: &str, error: &dyn std::fmt::Display) {
+pub fn skip_or_fail_without(package: &str, error: &dyn std::fmt::Display) {
     let test = std::thread::current()
         .name()
         .unwrap_or("a test")
