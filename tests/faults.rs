@@ -14,7 +14,9 @@ use vxn_systems::{Plugin, SimulationApp, StepClock, StepSet};
 
 mod support;
 
-use support::{assert_every_output_is_complete, files, is_leftover_temporary};
+use support::{
+    assert_every_output_is_complete, files, holds_a_leftover_temporary, is_leftover_temporary,
+};
 
 /// A scenario small enough to run in a few seconds in the dev profile, recording every step.
 const SCENARIO: &str = r#"
@@ -80,11 +82,7 @@ fn runs_killed_at_random_moments_leave_only_complete_files_and_a_rerun_completes
         child.kill().unwrap();
         child.wait().unwrap();
         assert_every_output_is_complete(&killed);
-        mid_write += usize::from(
-            files(&killed)
-                .keys()
-                .any(|path| is_leftover_temporary(path)),
-        );
+        mid_write += usize::from(holds_a_leftover_temporary(&killed));
     }
     eprintln!("{mid_write} of 24 kills caught a write under way");
     assert!(

@@ -118,6 +118,14 @@ pub fn is_leftover_temporary(path: &Path) -> bool {
     })
 }
 
+/// Whether a killed process left a temporary file or directory anywhere under `directory`.
+#[allow(dead_code)]
+pub fn holds_a_leftover_temporary(directory: &Path) -> bool {
+    files(directory)
+        .keys()
+        .any(|path| is_leftover_temporary(path))
+}
+
 /// Checks that every output file under `directory`, a killed process's temporaries aside, is
 /// complete: JSON and every JSON line parse, MCAP recordings read to their end, PNGs decode and
 /// safetensors files load.

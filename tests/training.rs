@@ -14,7 +14,9 @@ use vxn_agents::NavigationModel;
 
 mod support;
 
-use support::{assert_every_output_is_complete, files, is_leftover_temporary};
+use support::{
+    assert_every_output_is_complete, files, holds_a_leftover_temporary, is_leftover_temporary,
+};
 
 /// A small scenario whose sensors make what cpu-small reads (cheap audio), with near goals and
 /// a short step limit, training VIENNA-MT on four slots.
@@ -260,11 +262,7 @@ fn training_killed_at_random_moments_leaves_whole_files_and_resumes_to_the_same_
         child.wait().unwrap();
         assert_every_output_is_complete(&killed);
         assert_checkpoints_are_whole(&killed);
-        mid_write += usize::from(
-            files(&killed)
-                .keys()
-                .any(|path| is_leftover_temporary(path)),
-        );
+        mid_write += usize::from(holds_a_leftover_temporary(&killed));
     }
     eprintln!("{mid_write} of 12 kills caught a write under way");
     assert!(
