@@ -64,7 +64,7 @@ pub fn read_episode_file(
     scenes: &SceneNames,
 ) -> Result<EpisodeFile, DatasetError> {
     let compressed = std::fs::read(path).map_err(|source| io_error(path, source))?;
-    let json = decompress(path, &compressed)?;
+    let json = decompress(path, &compressed, MAX_DECOMPRESSED_BYTES)?;
     let mut deserializer = serde_json::Deserializer::from_slice(&json);
     let dataset: DatasetJson =
         serde_path_to_error::deserialize(&mut deserializer).map_err(|error| {
@@ -100,7 +100,12 @@ pub fn read_episode_file(
 /// The gzip signature every gzip file starts with.
 const GZIP_MAGIC: [u8; 2] = [0x1f, 0x8b];
 
-fn decompress(path: &Path, compressed: &[u8]) -> Result<Vec<u8>, DatasetError> {
+/// The most an episode file may expand to, 1 GiB: well above Habitat's largest episode files,
+/// and a bound on what a small malicious or corrupt gzip file (a "zip bomb") can make us allocate.
+const MAX_DECOMPRESSED_BYTES: u64 = 1 << 30;
+
+/// The contents of the gzip file `compressed`, refused if they exceed `limit` bytes.
+fn decompress(path: &Path, compressed: &[u8], limit: u64) -> Result<Vec<u8>, DatasetError> {
     if !compressed.starts_with(&GZIP_MAGIC) {
         return Err(DatasetError::NotGzip {
             path: path.to_path_buf(),
@@ -109,11 +114,18 @@ fn decompress(path: &Path, compressed: &[u8]) -> Result<Vec<u8>, DatasetError> {
     }
     let mut json = Vec::new();
     GzDecoder::new(compressed)
+        .take(limit.saturating_add(1))
         .read_to_end(&mut json)
         .map_err(|error| DatasetError::NotGzip {
             path: path.to_path_buf(),
             message: format!("corrupt or truncated gzip stream: {error}"),
         })?;
+    if json.len() as u64 > limit {
+        return Err(DatasetError::NotGzip {
+            path: path.to_path_buf(),
+            message: format!("its contents expand past {limit} bytes, more than any episode file"),
+        });
+    }
     Ok(json)
 }
 
@@ -847,6 +859,20 @@ impl FileReader<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_gzip_file_expanding_past_the_limit_is_refused_without_reading_it_whole() {
+        use std::io::Write;
+        let mut encoder = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
+        encoder.write_all(&vec![b' '; 1 << 20]).unwrap();
+        let bomb = encoder.finish().unwrap();
+        assert!(bomb.len() < 4096, "{} bytes", bomb.len());
+        let path = Path::new("bomb.json.gz");
+        let error = decompress(path, &bomb, 1 << 16).unwrap_err().to_string();
+        assert!(error.starts_with("bomb.json.gz: "), "{error}");
+        assert!(error.contains("expand past 65536 bytes"), "{error}");
+        assert_eq!(decompress(path, &bomb, 1 << 20).unwrap().len(), 1 << 20);
+    }
 
     #[test]
     fn yaw_survives_the_quaternion_bit_exactly() {
