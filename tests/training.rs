@@ -264,11 +264,10 @@ fn training_killed_at_random_moments_leaves_whole_files_and_resumes_to_the_same_
         assert_checkpoints_are_whole(&killed);
         mid_write += usize::from(holds_a_leftover_temporary(&killed));
     }
+    // How many kills landed in a write depends on the machine's speed (on a quiet machine the
+    // checkpoint writes are brief), so it is reported, not required; the run loop in
+    // tests/faults.rs requires it.
     eprintln!("{mid_write} of 12 kills caught a write under way");
-    assert!(
-        mid_write > 0,
-        "no kill interrupted a write: the test proves nothing"
-    );
     let resume = holds_a_checkpoint(&killed);
     assert_success(&train(&scenario, &killed, resume, "2"));
     assert_every_output_is_complete(&killed);
