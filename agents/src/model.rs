@@ -132,6 +132,14 @@ impl ModelState {
             ModelState::Seq2Seq(_) => None,
         }
     }
+
+    /// Bytes of every slot's memory (key/value caches, LSTM state, parsed targets).
+    pub fn memory_bytes(&self) -> usize {
+        match self {
+            ModelState::Vienna(state) => state.memory_bytes(),
+            ModelState::Seq2Seq(state) => state.memory_bytes(),
+        }
+    }
 }
 
 /// A navigation network with its weights: what a checkpoint holds.

@@ -289,6 +289,15 @@ impl Policy for NeuralPolicy {
         Some(self.non_finite_outputs)
     }
 
+    fn memory_bytes(&self) -> Option<usize> {
+        Some(
+            self.members
+                .iter()
+                .map(|member| member.state.memory_bytes())
+                .sum(),
+        )
+    }
+
     fn act(&mut self, _batch: &PolicyBatch, _actions: &mut [Action]) -> AgentResult<()> {
         Err(self.cannot_act(AgentError::Input(
             "it reads observations: call act_observing".into(),

@@ -58,6 +58,12 @@ pub trait Policy: Send + Sync {
         None
     }
 
+    /// Bytes of the policy's per-slot memory of the episodes so far, for policies that are
+    /// networks.
+    fn memory_bytes(&self) -> Option<usize> {
+        None
+    }
+
     /// Writes one action per slot into `actions` (same length as the batch); fails when the
     /// batch lacks what the policy reads or its model fails.
     fn act(&mut self, batch: &PolicyBatch, actions: &mut [Action]) -> AgentResult<()>;

@@ -281,6 +281,18 @@ impl Seq2SeqState {
     pub fn slot_count(&self) -> usize {
         self.slots.len()
     }
+
+    /// Bytes of every slot's target and LSTM state, for memory reports.
+    pub fn memory_bytes(&self) -> usize {
+        let values: usize = self
+            .slots
+            .iter()
+            .map(|memory| {
+                memory.target_mean.capacity() + memory.hidden.capacity() + memory.cell.capacity()
+            })
+            .sum();
+        values * std::mem::size_of::<f32>()
+    }
 }
 
 #[derive(Clone, Debug, Default)]

@@ -3,11 +3,12 @@
 
 use std::path::PathBuf;
 
-use clap::{Parser, Subcommand};
+use clap::{Args, Parser, Subcommand};
 use vxn_agents::Preset;
 use vxn_agents::training::{Algorithm, TrainedModel};
 
 use crate::policy_choice::PolicyChoice;
+use crate::scenario::{ScenarioFile, ScenarioOverride};
 
 use crate::commands;
 
@@ -19,13 +20,33 @@ pub struct Command {
     action: Action,
 }
 
+/// The scenario a command loads, and the keys replaced in it.
+#[derive(Args, Debug)]
+struct ScenarioArguments {
+    /// The scenario TOML file.
+    scenario: PathBuf,
+    /// Replace a key of the scenario, for example `--set render.rgb_resolution=64` (repeatable,
+    /// applied in order); the value is TOML, or a string where it is not.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    overrides: Vec<ScenarioOverride>,
+}
+
+impl From<ScenarioArguments> for ScenarioFile {
+    fn from(arguments: ScenarioArguments) -> Self {
+        Self {
+            path: arguments.scenario,
+            overrides: arguments.overrides,
+        }
+    }
+}
+
 #[derive(Subcommand, Debug)]
 enum Action {
     /// Evaluate a policy on the scenario's tasks and splits; writes report.json, episodes.mcap and
     /// maps/ into the output directory.
     Run {
-        /// The scenario TOML file.
-        scenario: PathBuf,
+        #[command(flatten)]
+        scenario: ScenarioArguments,
         /// Output directory (default: the scenario's `run.output`, else runs/NAME).
         #[arg(long)]
         output: Option<PathBuf>,
@@ -41,8 +62,8 @@ enum Action {
     /// Train the scenario's `[train]` model (MDPPO or imitation of the oracle) on its training
     /// stream; writes checkpoints/, metrics.jsonl and curves.png into the output directory.
     Train {
-        /// The scenario TOML file.
-        scenario: PathBuf,
+        #[command(flatten)]
+        scenario: ScenarioArguments,
         /// Output directory (default: runs/NAME-train).
         #[arg(long)]
         output: Option<PathBuf>,
@@ -62,8 +83,8 @@ enum Action {
     },
     /// Measure throughput on streamed training episodes.
     Bench {
-        /// The scenario TOML file.
-        scenario: PathBuf,
+        #[command(flatten)]
+        scenario: ScenarioArguments,
         /// Print one JSON object instead of a table.
         #[arg(long)]
         json: bool,
@@ -78,8 +99,9 @@ enum Action {
     /// Write panoramas (12 RGB sub-views above 12 depth sub-views) at the start of a few val_seen
     /// episodes of every task, and the image-goal episodes' goal images, as PNG.
     Render {
-        /// The scenario TOML file (its `[render]` table, or the default sensor settings).
-        scenario: PathBuf,
+        /// The scenario (its `[render]` table, or the default sensor settings).
+        #[command(flatten)]
+        scenario: ScenarioArguments,
         /// Directory to write into.
         #[arg(long)]
         output: PathBuf,
@@ -91,8 +113,9 @@ enum Action {
     /// stereo WAV and a spectrogram PNG each, a JSON summary of where each source is, and one
     /// binaural room impulse response as WAV and plot.
     Audio {
-        /// The scenario TOML file (its `[audio]` table, or the default audio settings).
-        scenario: PathBuf,
+        /// The scenario (its `[audio]` table, or the default audio settings).
+        #[command(flatten)]
+        scenario: ScenarioArguments,
         /// Directory to write into.
         #[arg(long)]
         output: PathBuf,
@@ -126,8 +149,8 @@ enum AgentAction {
 enum DatasetAction {
     /// Write fixed val_seen and val_unseen episode sets, one gzip JSON file per task and split.
     Generate {
-        /// The scenario TOML file.
-        scenario: PathBuf,
+        #[command(flatten)]
+        scenario: ScenarioArguments,
         /// Directory to write into.
         #[arg(long)]
         output: PathBuf,
@@ -147,7 +170,7 @@ impl Command {
                 seed,
                 policy,
             } => commands::run(
-                &scenario,
+                &scenario.into(),
                 commands::RunOverrides {
                     output,
                     seed,
@@ -162,7 +185,7 @@ impl Command {
                 algorithm,
                 init,
             } => commands::train(
-                &scenario,
+                &scenario.into(),
                 commands::TrainOverrides {
                     output,
                     resume,
@@ -175,12 +198,12 @@ impl Command {
                 scenario,
                 json,
                 soak: None,
-            } => commands::bench(&scenario, json),
+            } => commands::bench(&scenario.into(), json),
             Action::Bench {
                 scenario,
                 json,
                 soak: Some(minutes),
-            } => commands::soak(&scenario, minutes, json),
+            } => commands::soak(&scenario.into(), minutes, json),
             Action::Agent {
                 action: AgentAction::Info { preset },
             } => commands::agent_info(preset),
@@ -188,12 +211,12 @@ impl Command {
                 scenario,
                 output,
                 episodes,
-            } => commands::render(&scenario, &output, episodes),
+            } => commands::render(&scenario.into(), &output, episodes),
             Action::Audio {
                 scenario,
                 output,
                 episodes,
-            } => commands::audio(&scenario, &output, episodes),
+            } => commands::audio(&scenario.into(), &output, episodes),
             Action::Dataset {
                 action:
                     DatasetAction::Generate {
@@ -201,7 +224,7 @@ impl Command {
                         output,
                         episodes,
                     },
-            } => commands::generate_dataset(&scenario, &output, episodes),
+            } => commands::generate_dataset(&scenario.into(), &output, episodes),
         }
     }
 }

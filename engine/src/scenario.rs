@@ -1,9 +1,13 @@
 //! Scenario files: one TOML document configuring the world, the tasks, the agent, the rewards, and
 //! how `run` and `bench` drive them. Every table and key is optional except `name`; unknown keys are
 //! errors. Relative paths are taken from the working directory. `scenarios/reference.toml` lists
-//! every key with its default and meaning.
+//! every key with its default and meaning. A [`ScenarioFile`] may replace keys of its file
+//! (`--set KEY=VALUE` on the command line, `overrides` in Python); the result is validated as a
+//! whole, like the file.
 
+use std::fmt;
 use std::path::{Path, PathBuf};
+use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 use vxn_agents::PolicyKind;
@@ -148,13 +152,126 @@ impl Default for BenchConfig {
 /// what was expected.
 pub type ScenarioError = ConfigError;
 
+/// One key a [`ScenarioFile`] replaces: `KEY=VALUE`, a dotted key and a TOML value. A value that
+/// is not TOML (`random`, `runs/out`) is taken as a string.
+#[derive(Clone, Debug)]
+pub struct ScenarioOverride {
+    pub key: String,
+    pub value: toml_edit::Value,
+}
+
+impl ScenarioOverride {
+    /// Whether an error at the dotted `key` concerns this override: the same key, one inside it
+    /// (an inline table's field) or the table it sets a key of is not a table.
+    fn concerns(&self, key: &str) -> bool {
+        let within = |outer: &str, inner: &str| {
+            inner == outer || inner.strip_prefix(outer).is_some_and(|rest| rest.starts_with('.'))
+        };
+        within(&self.key, key) || within(key, &self.key)
+    }
+}
+
+impl FromStr for ScenarioOverride {
+    type Err = String;
+
+    fn from_str(text: &str) -> Result<Self, String> {
+        let (key, value) = text
+            .split_once('=')
+            .ok_or_else(|| format!("expected KEY=VALUE, found `{text}`"))?;
+        let key = key.trim();
+        if key.is_empty() || key.split('.').any(|part| part.trim().is_empty()) {
+            return Err(format!(
+                "expected a dotted key such as render.rgb_resolution before `=`, found `{key}`"
+            ));
+        }
+        let value = value.trim();
+        let value = value
+            .parse::<toml_edit::Value>()
+            .unwrap_or_else(|_| toml_edit::Value::from(value));
+        Ok(Self {
+            key: key.split('.').map(str::trim).collect::<Vec<_>>().join("."),
+            value: value.decorated("", ""),
+        })
+    }
+}
+
+impl fmt::Display for ScenarioOverride {
+    fn fmt(&self, formatter: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(formatter, "{}={}", self.key, self.value)
+    }
+}
+
+/// A scenario file and the keys that replace its own: what a command loads.
+#[derive(Clone, Debug, Default)]
+pub struct ScenarioFile {
+    pub path: PathBuf,
+    pub overrides: Vec<ScenarioOverride>,
+}
+
+impl ScenarioFile {
+    /// The file as it is written.
+    pub fn new(path: impl Into<PathBuf>) -> Self {
+        Self {
+            path: path.into(),
+            overrides: Vec::new(),
+        }
+    }
+
+    /// Reads the file, replaces the overridden keys, then parses and validates the result. An
+    /// error at an overridden key names the override instead of a line.
+    pub fn load(&self) -> Result<Scenario, ScenarioError> {
+        let text = read_scenario_text(&self.path)?;
+        Scenario::parse_with_overrides(&text, &self.path, &self.overrides)
+    }
+}
+
+fn read_scenario_text(path: &Path) -> Result<String, ScenarioError> {
+    std::fs::read_to_string(path).map_err(|error| {
+        ConfigError::whole(format!("cannot be read: {error}")).in_file(path, None)
+    })
+}
+
 impl Scenario {
     /// Reads, parses and validates a scenario file.
     pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|error| {
-            ConfigError::whole(format!("cannot be read: {error}")).in_file(path, None)
-        })?;
-        Self::parse(&text, path)
+        Self::parse(&read_scenario_text(path)?, path)
+    }
+
+    /// [`Scenario::parse`] of `text` with `overrides` replacing its keys, in order. Errors
+    /// elsewhere keep their place in `text`.
+    pub fn parse_with_overrides(
+        text: &str,
+        path: &Path,
+        overrides: &[ScenarioOverride],
+    ) -> Result<Scenario, ScenarioError> {
+        if overrides.is_empty() {
+            return Self::parse(text, path);
+        }
+        // A file that is not TOML fails as it does without overrides, with its line and column.
+        let mut document: toml_edit::DocumentMut =
+            text.parse().map_err(|_| match Self::parse(text, path) {
+                Err(error) => error,
+                Ok(_) => ConfigError::whole("is not a TOML document").in_file(path, None),
+            })?;
+        for item in overrides {
+            set_dotted_key(&mut document, item).map_err(|error| error.in_file(path, None))?;
+        }
+        Self::parse(&document.to_string(), path).map_err(|mut error| {
+            let overridden = error
+                .key
+                .as_deref()
+                .and_then(|key| overrides.iter().rev().find(|item| item.concerns(key)));
+            match overridden {
+                Some(item) => {
+                    error.location = None;
+                    error.message = format!("{} (set by the override {item})", error.message);
+                }
+                None => {
+                    error.location = error.key.as_deref().and_then(|key| locate_key(text, key));
+                }
+            }
+            error
+        })
     }
 
     /// Parses and validates scenario text; `path` only names the file in errors.
@@ -306,6 +423,27 @@ fn line_and_column(text: &str, offset: usize) -> (usize, usize) {
         .map_or(0, |tail| tail.chars().count())
         + 1;
     (line, column)
+}
+
+/// Sets `item.key` to `item.value` in `document`, making the tables it names where missing.
+fn set_dotted_key(
+    document: &mut toml_edit::DocumentMut,
+    item: &ScenarioOverride,
+) -> Result<(), ConfigError> {
+    let parts: Vec<&str> = item.key.split('.').collect();
+    let (last, tables) = parts.split_last().expect("an override's key has a part");
+    let mut table: &mut dyn toml_edit::TableLike = document.as_table_mut();
+    for (depth, part) in tables.iter().enumerate() {
+        let entry = table.entry(part).or_insert(toml_edit::table());
+        table = entry.as_table_like_mut().ok_or_else(|| {
+            ConfigError::new(
+                parts[..=depth].join("."),
+                format!("is not a table, so the override {item} cannot set a key in it"),
+            )
+        })?;
+    }
+    table.insert(last, toml_edit::Item::Value(item.value.clone()));
+    Ok(())
 }
 
 /// The dotted key whose name or value covers byte `offset`, if any.
@@ -606,5 +744,90 @@ mod tests {
             error.to_string().contains("/nonexistent/scenario.toml"),
             "{error}"
         );
+    }
+
+    fn with_overrides(text: &str, overrides: &[&str]) -> Result<Scenario, ScenarioError> {
+        let overrides: Vec<ScenarioOverride> = overrides
+            .iter()
+            .map(|text| text.parse().unwrap())
+            .collect();
+        Scenario::parse_with_overrides(text, Path::new("scenarios/test.toml"), &overrides)
+    }
+
+    #[test]
+    fn overrides_replace_keys_and_make_missing_tables() {
+        let text = "name = \"base\"\n[rules]\nmax_steps = 30\n";
+        let scenario = with_overrides(
+            text,
+            &[
+                "rules.max_steps = 12",
+                "bench.parallel_episodes=64",
+                "name=renamed",
+                "rules.max_steps=40",
+            ],
+        )
+        .unwrap();
+        // Applied in order: the later of two overrides of one key wins.
+        assert_eq!(scenario.rules.max_steps, 40);
+        assert_eq!(scenario.bench.parallel_episodes, 64);
+        // A value that is not TOML is a string.
+        assert_eq!(scenario.name, "renamed");
+        let scenario = with_overrides(text, &["render = { rgb_resolution = 48 }"]).unwrap();
+        assert_eq!(scenario.render.unwrap().rgb_resolution, 48);
+    }
+
+    #[test]
+    fn an_override_that_fails_validation_is_named_instead_of_a_line() {
+        let text = "name = \"base\"\n[rules]\nmax_steps = 30\n";
+        let error = with_overrides(text, &["rules.max_steps=0"]).unwrap_err();
+        assert_eq!(error.key.as_deref(), Some("rules.max_steps"));
+        assert_eq!(error.location, None);
+        let message = error.to_string();
+        assert!(
+            message.starts_with("scenarios/test.toml, key `rules.max_steps`")
+                && message.contains("(set by the override rules.max_steps=0)"),
+            "{message}"
+        );
+        // A value of the wrong type and an unknown key are named the same way.
+        let message = with_overrides(text, &["rules.max_steps=\"many\""])
+            .unwrap_err()
+            .to_string();
+        assert!(message.contains("set by the override rules.max_steps"), "{message}");
+        let message = with_overrides(text, &["rules.steps_max=3"])
+            .unwrap_err()
+            .to_string();
+        assert!(message.contains("set by the override rules.steps_max=3"), "{message}");
+    }
+
+    #[test]
+    fn errors_elsewhere_keep_their_line_in_the_file() {
+        // The override adds a line to `[rules]`, above the bad key; the error still names the
+        // file's own line 5.
+        let text = "name = \"base\"\n[rules]\nmax_steps = 30\n[bench]\nparallel_episodes = 0\n";
+        let error = with_overrides(text, &["rules.success_distance=2.0"]).unwrap_err();
+        assert_eq!(error.key.as_deref(), Some("bench.parallel_episodes"));
+        assert_eq!(error.location.map(|(line, _)| line), Some(5), "{error}");
+        // A file that is not TOML fails with its own line, overrides or not.
+        let error = with_overrides("name = \"x\"\n[rules\n", &["seed=3"]).unwrap_err();
+        assert_eq!(error.location.map(|(line, _)| line), Some(2), "{error}");
+    }
+
+    #[test]
+    fn an_override_below_a_value_that_is_not_a_table_fails() {
+        let error = with_overrides("name = \"base\"\nseed = 4\n", &["seed.low=1"]).unwrap_err();
+        assert_eq!(error.key.as_deref(), Some("seed"));
+        assert!(error.to_string().contains("is not a table"), "{error}");
+    }
+
+    #[test]
+    fn malformed_overrides_are_refused() {
+        for (text, expected) in [
+            ("rules.max_steps", "expected KEY=VALUE"),
+            ("=3", "expected a dotted key"),
+            ("rules..max_steps=3", "expected a dotted key"),
+        ] {
+            let message = text.parse::<ScenarioOverride>().unwrap_err();
+            assert!(message.contains(expected), "{text}: {message}");
+        }
     }
 }

@@ -18,7 +18,7 @@ use vxn_systems::render::colour_map;
 use super::first_step_of_validation_episodes;
 use crate::maps::save_png_atomically;
 use crate::output::write_atomically;
-use crate::scenario::Scenario;
+use crate::scenario::ScenarioFile;
 use crate::simulation::Engine;
 
 /// How many times the heard window is repeated in each listening WAV (the window is heard in
@@ -61,8 +61,8 @@ struct ListeningSummary {
 /// the source is, a PNG of its twelve-direction spectrogram observation, and the binaural room
 /// impulse response of the first listener as a WAV and a plot. Uses the scenario's `[audio]`
 /// settings, or the defaults when it has none.
-pub fn audio(path: &Path, output: &Path, per_task: u32) -> anyhow::Result<()> {
-    let mut scenario = Scenario::load(path)?;
+pub fn audio(source: &ScenarioFile, output: &Path, per_task: u32) -> anyhow::Result<()> {
+    let mut scenario = source.load()?;
     let config = scenario
         .audio
         .get_or_insert_with(AudioConfig::default)

@@ -1,5 +1,4 @@
 use std::collections::BTreeMap;
-use std::path::Path;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
@@ -16,7 +15,7 @@ use vxn_agents::vienna::ModuleTimings;
 
 use crate::episode_sets::{repeating_each_slot, training_source};
 use crate::policy_inference::ActivePolicy;
-use crate::scenario::Scenario;
+use crate::scenario::{Scenario, ScenarioFile};
 use crate::simulation::Engine;
 use crate::world_data::WorldData;
 
@@ -85,9 +84,9 @@ pub struct AudioBenchReport {
 }
 
 /// Steps the scenario's `[bench]` configuration and prints throughput.
-pub fn bench(path: &Path, json: bool) -> anyhow::Result<()> {
-    let scenario = Scenario::load(path)?;
-    let report = measure(&scenario).with_context(|| format!("benchmarking {}", path.display()))?;
+pub fn bench(source: &ScenarioFile, json: bool) -> anyhow::Result<()> {
+    let scenario = source.load()?;
+    let report = measure(&scenario).with_context(|| format!("benchmarking {}", source.path.display()))?;
     if json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {

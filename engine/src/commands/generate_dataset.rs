@@ -5,13 +5,13 @@ use vxn_components::{Split, Task};
 
 use crate::dataset::{episode_file_path, write_episode_file};
 use crate::episode_sets::{episode_file, sample_episode_set, scene_names};
-use crate::scenario::Scenario;
+use crate::scenario::ScenarioFile;
 use crate::world_data::WorldData;
 
 /// Writes `episodes` fixed episodes per task for `val_seen` and `val_unseen`, one Habitat gzip JSON
 /// file per task and split under `output`.
-pub fn generate_dataset(path: &Path, output: &Path, episodes: u32) -> anyhow::Result<()> {
-    let scenario = Scenario::load(path)?;
+pub fn generate_dataset(source: &ScenarioFile, output: &Path, episodes: u32) -> anyhow::Result<()> {
+    let scenario = source.load()?;
     if episodes == 0 {
         anyhow::bail!("--episodes must be at least 1");
     }

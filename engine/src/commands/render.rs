@@ -7,13 +7,13 @@ use vxn_systems::render::{RenderConfig, VisualObservations, panorama_strip};
 
 use super::first_step_of_validation_episodes;
 use crate::maps::save_png_atomically;
-use crate::scenario::Scenario;
+use crate::scenario::ScenarioFile;
 
 /// Writes, for `per_task` val_seen episodes of every task, the panorama at the episode's start as
 /// a PNG strip (12 RGB sub-views above 12 depth sub-views), and each image-goal episode's goal
 /// image. Uses the scenario's `[render]` settings, or the defaults when it has none.
-pub fn render(path: &Path, output: &Path, per_task: u32) -> anyhow::Result<()> {
-    let mut scenario = Scenario::load(path)?;
+pub fn render(source: &ScenarioFile, output: &Path, per_task: u32) -> anyhow::Result<()> {
+    let mut scenario = source.load()?;
     let config = scenario
         .render
         .get_or_insert_with(RenderConfig::default)

@@ -15,7 +15,7 @@ use crate::output::write_atomically;
 use crate::policy_choice::PolicyChoice;
 use crate::recording::EpisodeRecorder;
 use crate::run_recording::{MappedEpisode, RunRecording, RunRecordingPlugin};
-use crate::scenario::Scenario;
+use crate::scenario::{Scenario, ScenarioFile};
 use crate::simulation::{Engine, EngineBuilder};
 use crate::world_data::WorldData;
 
@@ -41,8 +41,8 @@ pub struct RunReport {
 
 /// Evaluates the scenario's policy on its tasks and splits; writes the report, the recording and the
 /// maps into the output directory.
-pub fn run(path: &Path, overrides: RunOverrides) -> anyhow::Result<()> {
-    let mut scenario = Scenario::load(path)?;
+pub fn run(source: &ScenarioFile, overrides: RunOverrides) -> anyhow::Result<()> {
+    let mut scenario = source.load()?;
     if let Some(seed) = overrides.seed {
         scenario.seed = seed;
     }

@@ -2,10 +2,13 @@
 //! episodes for a long time, samples memory, open file handles and the audio cache as it goes,
 //! checks every step's observations, rewards and policy outputs for NaN and infinity, and judges
 //! whether memory stays flat after warm-up.
+//!
+//! Warm-up lasts until memory can have reached its steady state: every slot has ended at least
+//! one episode (the policy's per-slot memory has grown to an episode's length and been reused),
+//! the audio cache is at its bound, and at least a tenth of the soak has passed.
 
 use std::collections::BTreeSet;
 use std::io::Write;
-use std::path::Path;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
@@ -18,7 +21,7 @@ use vxn_systems::render::VisualObservations;
 use super::bench::bench_engine;
 use super::{open_file_handles, peak_rss_bytes, rss_bytes};
 use crate::policy_inference::ActivePolicy;
-use crate::scenario::Scenario;
+use crate::scenario::{Scenario, ScenarioFile};
 use crate::simulation::Engine;
 
 /// The longest time between two samples.
@@ -27,8 +30,12 @@ const SAMPLE_INTERVAL: Duration = Duration::from_secs(60);
 /// Samples a soak takes at least: shorter soaks sample every tenth of their time.
 const MIN_SAMPLES: u32 = 10;
 
-/// The share of the soak's time that is warm-up, before the baseline of memory growth.
+/// The least share of the soak's time that is warm-up, before the baseline of memory growth.
 const WARMUP_SHARE: f64 = 0.1;
+
+/// The share of its bound at which the audio cache counts as full: it evicts before an entry
+/// would pass the bound, so it stays a little below it.
+const FULL_CACHE_SHARE: f64 = 0.95;
 
 /// The largest growth of peak resident memory after warm-up that passes, as a share.
 pub const MAX_PEAK_RSS_GROWTH: f64 = 0.02;
@@ -81,6 +88,8 @@ pub struct SoakSample {
     pub agent_steps: u64,
     /// Episodes every slot has started, its first included.
     pub episodes_started: u64,
+    /// Slots that have ended at least one episode.
+    pub slots_turned_over: u32,
     /// Distinct scenes the slots' episodes have been in at the end of a step so far.
     pub scenes_seen: usize,
     /// Resident memory now; `None` where the platform does not say.
@@ -91,15 +100,32 @@ pub struct SoakSample {
     pub open_file_handles: Option<u64>,
     /// The audio cache, when the scenario hears.
     pub audio_cache: Option<AudioCacheSample>,
+    /// The policy's memory of every slot's episode, when it is a network.
+    pub policy_memory_bytes: Option<u64>,
     /// NaN or infinite values seen so far.
     pub non_finite: NonFiniteCounts,
 }
 
+impl SoakSample {
+    /// Whether memory can have reached its steady state by this sample: every one of `agents`
+    /// slots has ended an episode and the audio cache, if any, is full.
+    fn is_warm(&self, agents: u32) -> bool {
+        let cache_full = self.audio_cache.is_none_or(|cache| {
+            cache.bytes as f64 >= FULL_CACHE_SHARE * cache.bound_bytes as f64
+        });
+        self.slots_turned_over >= agents && cache_full
+    }
+}
+
 /// Whether a soak passed: peak resident memory grew by at most [`MAX_PEAK_RSS_GROWTH`] from the
-/// first sample at or after warm-up to the last, and no value was NaN or infinite.
+/// first sample after warm-up to the last, and no value was NaN or infinite.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SoakVerdict {
-    pub warmup_seconds: f64,
+    /// The least warm-up, a share of the soak's time.
+    pub min_warmup_seconds: f64,
+    /// When warm-up ended: the first sample after the least warm-up at which every slot had
+    /// ended an episode and the audio cache was full; `None` when none was.
+    pub warm_at_seconds: Option<f64>,
     /// Peak resident memory at the first sample at or after warm-up.
     pub baseline_peak_rss_bytes: u64,
     pub final_peak_rss_bytes: u64,
@@ -132,11 +158,12 @@ pub struct SoakReport {
     pub verdict: SoakVerdict,
 }
 
-/// Judges a soak's `samples` (in time order) whose first `warmup_seconds` are warm-up.
-pub fn soak_verdict(samples: &[SoakSample], warmup_seconds: f64) -> SoakVerdict {
-    let baseline = samples
-        .iter()
-        .position(|sample| sample.elapsed_seconds >= warmup_seconds);
+/// Judges a soak of `agents` slots from its `samples` (in time order), of which at least the
+/// first `min_warmup_seconds` are warm-up.
+pub fn soak_verdict(samples: &[SoakSample], agents: u32, min_warmup_seconds: f64) -> SoakVerdict {
+    let baseline = samples.iter().position(|sample| {
+        sample.elapsed_seconds >= min_warmup_seconds && sample.is_warm(agents)
+    });
     let last = samples.last();
     let peak = |sample: Option<&SoakSample>| sample.map_or(0, |sample| sample.peak_rss_bytes);
     let baseline_peak_rss_bytes = peak(baseline.map(|index| &samples[index]));
@@ -149,6 +176,11 @@ pub fn soak_verdict(samples: &[SoakSample], warmup_seconds: f64) -> SoakVerdict 
     let non_finite_values = last.map_or(0, |sample| sample.non_finite.total());
     let mut failures = Vec::new();
     match peak_rss_growth {
+        None if baseline.is_none() => failures.push(
+            "warm-up never ended: not every slot ended an episode, or the audio cache never \
+             filled (soak longer, or with fewer slots or a smaller cache)"
+                .into(),
+        ),
         None => failures.push(
             "no peak memory growth: no sample after warm-up's, or no peak memory reported".into(),
         ),
@@ -163,7 +195,8 @@ pub fn soak_verdict(samples: &[SoakSample], warmup_seconds: f64) -> SoakVerdict 
         failures.push(format!("{non_finite_values} NaN or infinite values"));
     }
     SoakVerdict {
-        warmup_seconds,
+        min_warmup_seconds,
+        warm_at_seconds: baseline.map(|index| samples[index].elapsed_seconds),
         baseline_peak_rss_bytes,
         final_peak_rss_bytes,
         peak_rss_growth,
@@ -182,12 +215,12 @@ pub fn sample_interval(duration: Duration) -> Duration {
 /// Steps the scenario's `[bench]` engine on streamed episodes for `minutes`, printing a line per
 /// sample as it is taken (to stderr with `json`, which prints the report as JSON on stdout);
 /// fails when the verdict does.
-pub fn soak(path: &Path, minutes: f64, json: bool) -> anyhow::Result<()> {
+pub fn soak(source: &ScenarioFile, minutes: f64, json: bool) -> anyhow::Result<()> {
     anyhow::ensure!(
         minutes.is_finite() && minutes > 0.0,
         "--soak takes a positive number of minutes, not {minutes}"
     );
-    let scenario = Scenario::load(path)?;
+    let scenario = source.load()?;
     let mut progress: Box<dyn Write> = if json {
         Box::new(std::io::stderr())
     } else {
@@ -198,7 +231,7 @@ pub fn soak(path: &Path, minutes: f64, json: bool) -> anyhow::Result<()> {
         Duration::from_secs_f64(minutes * 60.0),
         &mut *progress,
     )
-    .with_context(|| format!("soaking {}", path.display()))?;
+    .with_context(|| format!("soaking {}", source.path.display()))?;
     if json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     }
@@ -232,8 +265,9 @@ pub fn soak_scenario(
     let interval = sample_interval(duration);
     writeln!(
         progress,
-        "soak of {} for {:.1} min after a {:.1} s startup, a sample every {:.1} s; warm-up is \
-         the first {:.0} %",
+        "soak of {} for {:.1} min after a {:.1} s startup, a sample every {:.1} s; warm-up lasts \
+         until every slot has ended an episode and the audio cache is full, and at least {:.0} % \
+         of the soak",
         scenario.name,
         duration.as_secs_f64() / 60.0,
         world_build_seconds + engine_build_seconds,
@@ -267,7 +301,11 @@ pub fn soak_scenario(
         steps += 1;
         health.check(&mut engine);
     }
-    let verdict = soak_verdict(&samples, duration.as_secs_f64() * WARMUP_SHARE);
+    let verdict = soak_verdict(
+        &samples,
+        config.parallel_episodes,
+        duration.as_secs_f64() * WARMUP_SHARE,
+    );
     writeln!(progress, "{}", verdict_line(&verdict))?;
     Ok(SoakReport {
         scenario: scenario.name.clone(),
@@ -292,6 +330,7 @@ struct NumericalHealth {
     counts: NonFiniteCounts,
     scenes: BTreeSet<SceneId>,
     episodes_started: u64,
+    slots_turned_over: u32,
     check_seconds: f64,
 }
 
@@ -327,8 +366,10 @@ impl NumericalHealth {
             self.counts.rewards += count_non_finite(&[total, success, progress, slack, explore]);
         }
         self.episodes_started = 0;
+        self.slots_turned_over = 0;
         for active in world.query::<&ActiveEpisode>().iter(world) {
             self.episodes_started += active.started_count;
+            self.slots_turned_over += u32::from(active.started_count >= 2);
             if let Some(current) = &active.current {
                 self.scenes.insert(current.episode.scene);
             }
@@ -362,11 +403,17 @@ impl NumericalHealth {
             steps,
             agent_steps: engine.agent_steps(),
             episodes_started: self.episodes_started,
+            slots_turned_over: self.slots_turned_over,
             scenes_seen: self.scenes.len(),
             rss_bytes: rss_bytes(),
             peak_rss_bytes: peak_rss_bytes(),
             open_file_handles: open_file_handles(),
             audio_cache,
+            policy_memory_bytes: world
+                .resource::<ActivePolicy>()
+                .policy()
+                .memory_bytes()
+                .map(|bytes| bytes as u64),
             non_finite: self.counts,
         }
     }
@@ -377,8 +424,9 @@ fn count_non_finite(values: &[f32]) -> u64 {
     values.iter().filter(|value| !value.is_finite()).count() as u64
 }
 
-const SAMPLE_HEADER: &str = "elapsed      steps  agent-steps  episodes  scenes   RSS MiB  peak MiB  \
-                             fds  audio cache MiB / bound (responses, spectrograms)  non-finite";
+const SAMPLE_HEADER: &str = "elapsed      steps  agent-steps  episodes  turned over  scenes   RSS MiB  \
+                             peak MiB  policy MiB   fds  audio cache MiB / bound (responses, \
+                             spectrograms)  non-finite";
 
 fn mebibytes(bytes: u64) -> f64 {
     bytes as f64 / f64::from(1 << 20)
@@ -405,15 +453,20 @@ fn sample_line(sample: &SoakSample) -> String {
             )
         },
     );
+    let policy_memory = sample
+        .policy_memory_bytes
+        .map_or_else(|| "none".to_string(), |bytes| format!("{:.1}", mebibytes(bytes)));
     format!(
-        "{:>7.2} min {:>5} {:>12} {:>9} {:>7} {:>9} {:>9.1} {:>4}  {:<51} {}",
+        "{:>7.2} min {:>5} {:>12} {:>9} {:>12} {:>7} {:>9} {:>9.1} {:>11} {:>5}  {:<51} {}",
         sample.elapsed_seconds / 60.0,
         sample.steps,
         sample.agent_steps,
         sample.episodes_started,
+        sample.slots_turned_over,
         sample.scenes_seen,
         rss,
         mebibytes(sample.peak_rss_bytes),
+        policy_memory,
         handles,
         cache,
         sample.non_finite.total()
@@ -426,12 +479,15 @@ fn verdict_line(verdict: &SoakVerdict) -> String {
         || "unknown".to_string(),
         |growth| format!("{:+.2} %", growth * 100.0),
     );
+    let warm_at = verdict.warm_at_seconds.map_or_else(
+        || "never".to_string(),
+        |seconds| format!("{:.1} min", seconds / 60.0),
+    );
     format!(
-        "verdict: {}: peak RSS {:.1} MiB after warm-up ({:.0} s), {:.1} MiB at the end ({growth}); \
-         {} NaN or infinite values{}",
+        "verdict: {}: peak RSS {:.1} MiB after warm-up ({warm_at}), {:.1} MiB at the end \
+         ({growth}); {} NaN or infinite values{}",
         if verdict.passed { "pass" } else { "FAIL" },
         mebibytes(verdict.baseline_peak_rss_bytes),
-        verdict.warmup_seconds,
         mebibytes(verdict.final_peak_rss_bytes),
         verdict.non_finite_values,
         if verdict.failures.is_empty() {
@@ -456,20 +512,25 @@ mod tests {
                 steps: 10 * minute as u64,
                 agent_steps: 1000 * minute as u64,
                 episodes_started: 100 * minute as u64,
+                slots_turned_over: AGENTS,
                 scenes_seen: 3,
                 rss_bytes: Some(peak << 20),
                 peak_rss_bytes: peak << 20,
                 open_file_handles: Some(5),
                 audio_cache: None,
+                policy_memory_bytes: Some(1 << 20),
                 non_finite: NonFiniteCounts::default(),
             })
             .collect()
     }
 
+    /// The slots of the soaks [`series`] describes.
+    const AGENTS: u32 = 4;
+
     #[test]
     fn growth_is_measured_from_the_first_sample_after_warm_up() {
         // Warm-up grows from 500 to 1000 MiB; afterwards 1 % more passes.
-        let verdict = soak_verdict(&series(&[500, 900, 1000, 1005, 1010]), 120.0);
+        let verdict = soak_verdict(&series(&[500, 900, 1000, 1005, 1010]), AGENTS, 120.0);
         assert_eq!(verdict.baseline_peak_rss_bytes, 1000 << 20);
         assert!((verdict.peak_rss_growth.unwrap() - 0.01).abs() < 1e-12);
         assert!(verdict.passed, "{verdict:?}");
@@ -477,7 +538,7 @@ mod tests {
 
     #[test]
     fn three_percent_growth_fails() {
-        let verdict = soak_verdict(&series(&[1000, 1000, 1010, 1030]), 60.0);
+        let verdict = soak_verdict(&series(&[1000, 1000, 1010, 1030]), AGENTS, 60.0);
         assert!((verdict.peak_rss_growth.unwrap() - 0.03).abs() < 1e-12);
         assert!(!verdict.passed);
         assert_eq!(verdict.failures.len(), 1, "{:?}", verdict.failures);
@@ -487,15 +548,51 @@ mod tests {
     fn a_nan_fails_a_flat_soak() {
         let mut samples = series(&[1000, 1000, 1000]);
         samples.last_mut().unwrap().non_finite.policy_values = 1;
-        let verdict = soak_verdict(&samples, 0.0);
+        let verdict = soak_verdict(&samples, AGENTS, 0.0);
         assert_eq!(verdict.peak_rss_growth, Some(0.0));
         assert_eq!(verdict.non_finite_values, 1);
         assert!(!verdict.passed);
     }
 
     #[test]
+    fn warm_up_lasts_until_every_slot_has_ended_an_episode_and_the_cache_is_full() {
+        let mut samples = series(&[500, 900, 1000, 1100, 1105]);
+        samples[1].slots_turned_over = AGENTS - 1;
+        for (sample, megabytes) in samples.iter_mut().zip([10, 50, 99, 100, 100]) {
+            sample.audio_cache = Some(AudioCacheSample {
+                bytes: megabytes << 20,
+                bound_bytes: 100 << 20,
+                responses: 1,
+                spectrograms: 1,
+            });
+        }
+        // The least warm-up ends at the second sample, where a slot has not yet ended an
+        // episode; the third is the first with every slot turned over and a full cache.
+        let verdict = soak_verdict(&samples, AGENTS, 60.0);
+        assert_eq!(verdict.warm_at_seconds, Some(120.0));
+        assert!((verdict.peak_rss_growth.unwrap() - 0.105).abs() < 1e-12);
+        samples[2].audio_cache.as_mut().unwrap().bytes = 90 << 20;
+        let verdict = soak_verdict(&samples, AGENTS, 60.0);
+        assert_eq!(verdict.warm_at_seconds, Some(180.0));
+        assert!((verdict.peak_rss_growth.unwrap() - 0.005 / 1.1).abs() < 1e-12);
+        assert!(verdict.passed, "{verdict:?}");
+    }
+
+    #[test]
+    fn a_soak_that_never_warms_up_fails() {
+        let mut samples = series(&[1000, 1000, 1000]);
+        for sample in &mut samples {
+            sample.slots_turned_over = AGENTS - 1;
+        }
+        let verdict = soak_verdict(&samples, AGENTS, 0.0);
+        assert_eq!(verdict.warm_at_seconds, None);
+        assert!(!verdict.passed);
+        assert!(verdict.failures[0].contains("warm-up never ended"), "{verdict:?}");
+    }
+
+    #[test]
     fn a_soak_without_a_sample_after_warm_up_fails() {
-        let verdict = soak_verdict(&series(&[1000, 1000]), 60.0);
+        let verdict = soak_verdict(&series(&[1000, 1000]), AGENTS, 60.0);
         assert_eq!(verdict.peak_rss_growth, None);
         assert!(!verdict.passed);
     }
@@ -521,7 +618,7 @@ response_block_points = 2
 [bench]
 parallel_episodes = 2
 "#;
-        let scenario = Scenario::parse(text, Path::new("soak-check.toml")).unwrap();
+        let scenario = Scenario::parse(text, std::path::Path::new("soak-check.toml")).unwrap();
         let (mut engine, _, _) = bench_engine(&scenario, false).unwrap();
         engine.step().unwrap();
         let mut health = NumericalHealth::default();

@@ -26,7 +26,7 @@ use crate::episode_sets::{
 };
 use crate::output::{remove_stale_temporaries, temporary_name, write_atomically};
 use crate::policy_choice::{PolicyChoice, Sensors, check_sensors};
-use crate::scenario::Scenario;
+use crate::scenario::{Scenario, ScenarioFile};
 use crate::simulation::Engine;
 use crate::world_data::WorldData;
 
@@ -123,13 +123,13 @@ pub struct TrainOverrides {
 
 /// Trains as the scenario's `[train]` table (with `overrides`) says, writing into the output
 /// directory.
-pub fn train(path: &Path, overrides: TrainOverrides) -> anyhow::Result<()> {
-    let mut scenario = Scenario::load(path)?;
+pub fn train(source: &ScenarioFile, overrides: TrainOverrides) -> anyhow::Result<()> {
+    let mut scenario = source.load()?;
     let config = scenario.train.as_mut().ok_or_else(|| {
         anyhow!(
             "{}: the scenario has no [train] table; add one (every key is listed in \
              scenarios/reference.toml)",
-            path.display()
+            source.path.display()
         )
     })?;
     if let Some(model) = overrides.model {
@@ -192,7 +192,7 @@ pub fn train(path: &Path, overrides: TrainOverrides) -> anyhow::Result<()> {
         check_sensors(model, sensors).map_err(|message| {
             anyhow!(
                 "{}: the trained model does not fit: {message}",
-                path.display()
+                source.path.display()
             )
         })?;
     }
