@@ -132,6 +132,58 @@ fn bad_scenarios_fail_with_the_place_named_and_leave_outputs_intact() {
     );
 }
 
+#[test]
+fn set_replaces_scenario_keys_and_a_bad_override_is_named() {
+    let directory = tempfile::tempdir().unwrap();
+    let scenario = write_scenario(directory.path(), "small.toml", SMALL);
+    let output = directory.path().join("out");
+    // Two overrides, one of a key the file has and one of a table it lacks.
+    let result = vxn_engine(
+        &[
+            "run",
+            &scenario,
+            "--output",
+            output.to_str().unwrap(),
+            "--set",
+            "run.episodes_per_task=1",
+            "--set",
+            "run.tasks=[\"object_goal\"]",
+            "--set",
+            "rules.max_steps=7",
+        ],
+        "2",
+    );
+    assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(output.join("report.json")).unwrap()).unwrap();
+    // One object-goal episode on each of the default splits.
+    let results = report["results"].as_array().unwrap();
+    assert!(!results.is_empty(), "{report}");
+    for result in results {
+        assert_eq!(result["task"], "object_goal", "{report}");
+        assert_eq!(result["episodes"], 1, "{report}");
+    }
+    std::fs::write(output.join("report.json"), "earlier report").unwrap();
+    for (set, expected) in [
+        ("rules.max_steps=0", "key `rules.max_steps`"),
+        ("run.episode_per_task=3", "run.episode_per_task=3"),
+        ("rules.max_steps", "expected KEY=VALUE"),
+    ] {
+        let result = vxn_engine(
+            &["run", &scenario, "--output", output.to_str().unwrap(), "--set", set],
+            "2",
+        );
+        let stderr = String::from_utf8_lossy(&result.stderr);
+        assert_ne!(result.status.code(), Some(0), "{set}: {stderr}");
+        assert!(stderr.contains(expected), "{set}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{stderr}");
+    }
+    assert_eq!(
+        std::fs::read_to_string(output.join("report.json")).unwrap(),
+        "earlier report"
+    );
+}
+
 /// Runs `vxn-engine run` with `arguments` before `--output OUTPUT`, and checks that it exits
 /// with code 1 naming `file` and saying `expected`, without a panic.
 fn assert_run_fails(arguments: &[&OsStr], output: &Path, file: &str, expected: &str) {
