@@ -1,5 +1,5 @@
 use glam::Vec3;
-use vxn_components::{SUB_VIEW_SPACING_RADIANS, SceneId};
+use vxn_components::{AgentBody, SUB_VIEW_SPACING_RADIANS, SceneId};
 
 /// Where one agent's panoramic camera is: the scene, the camera's position (the agent's floor
 /// position raised by its camera height) and the agent's heading.
@@ -12,6 +12,19 @@ pub struct PanoramaCamera {
     /// The heading, radians: 0 faces −z, positive turns left. Sub-view `k` looks
     /// `k · 30°` further left.
     pub yaw: f32,
+}
+
+impl PanoramaCamera {
+    /// The camera of an agent of `body` standing at `floor_position` in `scene` and facing
+    /// `yaw`: its floor position raised by the body's camera height. Every observation, final
+    /// observation and goal image places its camera so.
+    pub fn standing_at(scene: SceneId, floor_position: Vec3, yaw: f32, body: &AgentBody) -> Self {
+        Self {
+            scene,
+            position: floor_position + Vec3::Y * body.camera_height,
+            yaw,
+        }
+    }
 }
 
 /// One sub-view's pinhole camera: an optical centre and an orthonormal basis with no roll or

@@ -73,7 +73,7 @@ mod wgpu_tests;
 pub use camera::PanoramaCamera;
 pub use observation_renderer::ObservationRenderer;
 pub use panorama_buffers::{PanoramaBuffers, ViewImage};
-pub use panorama_renderer::{RenderStats, render_panoramas, render_view};
+pub use panorama_renderer::{RenderStats, render_agent_panoramas, render_panoramas, render_view};
 pub use panorama_strip::{colour_map, panorama_strip};
 pub use plugin::{
     RenderPlugin, RenderSystems, RenderWorld, VisualObservations, render_observations,

@@ -3,7 +3,9 @@ use vxn_components::Scene;
 
 use super::camera::PanoramaCamera;
 use super::panorama_buffers::{PanoramaBuffers, ViewImage};
-use super::panorama_renderer::{RenderStats, render_panoramas, render_view};
+use super::panorama_renderer::{
+    RenderStats, render_agent_panoramas, render_panoramas, render_view,
+};
 use super::render_config::{RenderBackend, RenderConfig};
 use super::render_error::RenderError;
 use super::scene_raycaster::SceneRaycaster;
@@ -60,6 +62,32 @@ impl ObservationRenderer {
                 Ok(render_panoramas(raycasters, cameras, config, step, buffers))
             }
             Self::Wgpu(renderer) => renderer.render_panoramas(cameras, config, step, buffers),
+        }
+    }
+
+    /// Renders the 12 sub-views of every camera into `buffers`, camera `a` drawing the sensor
+    /// noise of agent `agents[a]`: some agents' panoramas as a batch of every agent renders them
+    /// (exactly on the CPU; see [`render_agent_panoramas`] and
+    /// [`WgpuRenderer::render_agent_panoramas`]).
+    ///
+    /// # Panics
+    /// If a camera's scene was not given to [`ObservationRenderer::new`], or `agents` and
+    /// `cameras` differ in length.
+    pub fn render_agent_panoramas(
+        &mut self,
+        cameras: &[PanoramaCamera],
+        agents: &[u32],
+        config: &RenderConfig,
+        step: u64,
+        buffers: &mut PanoramaBuffers,
+    ) -> Result<RenderStats, RenderError> {
+        match self {
+            Self::Cpu(raycasters) => Ok(render_agent_panoramas(
+                raycasters, cameras, agents, config, step, buffers,
+            )),
+            Self::Wgpu(renderer) => {
+                renderer.render_agent_panoramas(cameras, agents, config, step, buffers)
+            }
         }
     }
 

@@ -37,6 +37,50 @@ pub fn render_panoramas(
     step: u64,
     buffers: &mut PanoramaBuffers,
 ) -> RenderStats {
+    render_panoramas_numbered(
+        raycasters,
+        cameras,
+        |camera| camera as u64,
+        config,
+        step,
+        buffers,
+    )
+}
+
+/// Renders as [`render_panoramas`] does, except that camera `a` draws the sensor noise of agent
+/// `agents[a]`: some agents' panoramas exactly as a batch of every agent would render them (the
+/// final observations of the episodes that ended in a step, say).
+///
+/// # Panics
+/// If a camera's scene has no raycaster, or `agents` and `cameras` differ in length.
+pub fn render_agent_panoramas(
+    raycasters: &[SceneRaycaster],
+    cameras: &[PanoramaCamera],
+    agents: &[u32],
+    config: &RenderConfig,
+    step: u64,
+    buffers: &mut PanoramaBuffers,
+) -> RenderStats {
+    assert_eq!(agents.len(), cameras.len(), "one agent number per camera");
+    render_panoramas_numbered(
+        raycasters,
+        cameras,
+        |camera| u64::from(agents[camera]),
+        config,
+        step,
+        buffers,
+    )
+}
+
+/// [`render_panoramas`] with camera `a`'s sensor noise drawn for agent `noise_agent(a)`.
+fn render_panoramas_numbered(
+    raycasters: &[SceneRaycaster],
+    cameras: &[PanoramaCamera],
+    noise_agent: impl Fn(usize) -> u64 + Sync,
+    config: &RenderConfig,
+    step: u64,
+    buffers: &mut PanoramaBuffers,
+) -> RenderStats {
     if let Some(camera) = cameras
         .iter()
         .find(|camera| camera.scene as usize >= raycasters.len())
@@ -60,7 +104,7 @@ pub fn render_panoramas(
             config,
             noise: NoiseStream {
                 step,
-                agent: agent as u64,
+                agent: noise_agent(agent),
                 sub_view: sub_view as u64,
             },
         };

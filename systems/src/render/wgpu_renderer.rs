@@ -190,6 +190,44 @@ impl WgpuRenderer {
         step: u64,
         buffers: &mut PanoramaBuffers,
     ) -> Result<RenderStats, RenderError> {
+        self.render_panoramas_numbered(cameras, |camera| camera as u64, config, step, buffers)
+    }
+
+    /// Renders as [`WgpuRenderer::render_panoramas`] does, except that camera `a` draws the
+    /// sensor noise of agent `agents[a]`, as [`super::render_agent_panoramas`] does on the CPU.
+    /// The pixels equal those of a batch of every agent up to rasterisation rounding (the views
+    /// sit elsewhere in the atlas; see [`WgpuRenderer::render_view`]).
+    ///
+    /// # Panics
+    /// If a camera's scene is not loaded, or `agents` and `cameras` differ in length.
+    pub fn render_agent_panoramas(
+        &mut self,
+        cameras: &[PanoramaCamera],
+        agents: &[u32],
+        config: &RenderConfig,
+        step: u64,
+        buffers: &mut PanoramaBuffers,
+    ) -> Result<RenderStats, RenderError> {
+        assert_eq!(agents.len(), cameras.len(), "one agent number per camera");
+        self.render_panoramas_numbered(
+            cameras,
+            |camera| u64::from(agents[camera]),
+            config,
+            step,
+            buffers,
+        )
+    }
+
+    /// [`WgpuRenderer::render_panoramas`] with camera `a`'s sensor noise drawn for agent
+    /// `noise_agent(a)`.
+    fn render_panoramas_numbered(
+        &mut self,
+        cameras: &[PanoramaCamera],
+        noise_agent: impl Fn(usize) -> u64 + Sync,
+        config: &RenderConfig,
+        step: u64,
+        buffers: &mut PanoramaBuffers,
+    ) -> Result<RenderStats, RenderError> {
         let start = Instant::now();
         self.check_scenes(cameras);
         buffers.prepare(cameras.len(), config);
@@ -221,7 +259,7 @@ impl WgpuRenderer {
                 .for_each(|(view, (rgb, depth))| {
                     let stream = NoiseStream {
                         step,
-                        agent: (view / SUB_VIEW_COUNT) as u64,
+                        agent: noise_agent(view / SUB_VIEW_COUNT),
                         sub_view: (view % SUB_VIEW_COUNT) as u64,
                     };
                     add_sensor_noise(noise, stream, config.depth_max, rgb, depth);
