@@ -6,16 +6,20 @@ use vxn_agents::{Policy, SlotObservations};
 use vxn_components::{
     AgentBody, ConfigError, EpisodeOutcome, EpisodeSlot, RewardWeights, StepReward, Task, TaskRules,
 };
-use vxn_systems::acoustics::{AudioObservations, AudioPlugin, AudioSetupError, AudioWorld};
+use vxn_systems::acoustics::{
+    AudioObservations, AudioPlugin, AudioSetupError, AudioWorld, EndedAudioObservations,
+};
 use vxn_systems::episodes::{
-    ActiveEpisode, EpisodeSource, EpisodesPlugin, restart_slots, spawn_slots,
+    ActiveEpisode, EpisodeSource, EpisodesPlugin, FinalObservationsWanted, restart_slots,
+    spawn_slots,
 };
 use vxn_systems::locomotion::{Locomotion, LocomotionMode, LocomotionPlugin, RapierLocomotion};
 use vxn_systems::metrics::{MetricsPlugin, MetricsSummary};
 use vxn_systems::navigation::NavigationPlugin;
 use vxn_systems::oracle::OraclePlugin;
 use vxn_systems::render::{
-    ObservationRenderer, RenderError, RenderPlugin, RenderWorld, VisualObservations,
+    EndedVisualObservations, ObservationRenderer, RenderError, RenderPlugin, RenderWorld,
+    VisualObservations,
 };
 use vxn_systems::reward::RewardPlugin;
 use vxn_systems::{Plugin, ScheduleError, SimulationApp, StepFailure, StepSet, StepTimings};
@@ -96,6 +100,7 @@ pub struct EngineBuilder<'a> {
     episodes: Option<EpisodeSource>,
     policy: ActingPolicy,
     locomotion: LocomotionMode,
+    final_observations: bool,
     plugins: Vec<PendingPlugin>,
 }
 
@@ -152,6 +157,13 @@ impl<'a> EngineBuilder<'a> {
         self
     }
 
+    /// Whether every step also observes the episodes that end in it at the poses they ended at
+    /// (default: no, which costs nothing); see [`Engine::final_observations`].
+    pub fn final_observations(mut self, wanted: bool) -> Self {
+        self.final_observations = wanted;
+        self
+    }
+
     /// Adds a plugin (a researcher's extra reward term, a recorder) after the engine's own.
     pub fn plugin(mut self, plugin: impl Plugin) -> Self {
         self.plugins.push(Box::new(move |app| plugin.build(app)));
@@ -193,6 +205,7 @@ impl<'a> EngineBuilder<'a> {
             ),
         };
         let mut app = SimulationApp::new();
+        app.insert_resource(FinalObservationsWanted(self.final_observations));
         if let Some(config) = &scenario.render {
             let renderer = ObservationRenderer::new(config.backend, &world.scenes.scenes)?;
             app.add_plugin(RenderPlugin {
@@ -247,6 +260,7 @@ impl Engine {
             episodes: None,
             policy: ActingPolicy::Choice(scenario.run.policy.clone()),
             locomotion: scenario.run.locomotion,
+            final_observations: false,
             plugins: Vec::new(),
         }
     }
@@ -328,6 +342,28 @@ impl Engine {
         }
     }
 
+    /// The observations of the episodes that ended in the last step, seen and heard at the poses
+    /// they ended at (the Observe stage already shows those slots' next episodes), when the engine
+    /// was built with [`EngineBuilder::final_observations`]. Row `r` of each buffer belongs to
+    /// slot `slots[r]` and is laid out as a row of [`Engine::observation_buffers`]; a sensor the
+    /// scenario lacks is `None`. Without final observations, or when no episode ended, `slots` is
+    /// empty, and so it is for a scenario with neither sensor, which has nothing to observe.
+    pub fn final_observations(&self) -> FinalObservations<'_> {
+        let visual = self.app.world.get_resource::<EndedVisualObservations>();
+        let audio = self.app.world.get_resource::<EndedAudioObservations>();
+        let slots = match (visual, audio) {
+            (Some(visual), _) => &visual.slots[..],
+            (None, Some(audio)) => &audio.slots[..],
+            (None, None) => &[],
+        };
+        FinalObservations {
+            slots,
+            rgb: visual.map(|visual| visual.panoramas.rgb()),
+            depth: visual.map(|visual| visual.panoramas.depth()),
+            audio: audio.map(|audio| &audio.spectrograms[..]),
+        }
+    }
+
     /// Seconds spent rendering and hearing observations so far.
     pub fn sensor_seconds(&self) -> (f64, f64) {
         let world = &self.app.world;
@@ -349,4 +385,18 @@ impl Engine {
             .policy_time
             .as_secs_f64()
     }
+}
+
+/// The observations of the episodes that ended in the last step, at their final poses; see
+/// [`Engine::final_observations`].
+#[derive(Clone, Copy, Debug)]
+pub struct FinalObservations<'a> {
+    /// The slots whose episodes ended, in increasing slot order.
+    pub slots: &'a [u32],
+    /// `[slots.len(), 12, H, W, 3]` u8 sRGB.
+    pub rgb: Option<&'a [u8]>,
+    /// `[slots.len(), 12, Hd, Wd]` f32 depth, metres.
+    pub depth: Option<&'a [f32]>,
+    /// `[slots.len(), 12, F, T, 2]` f32 spectrograms; a silent episode's row holds zeros.
+    pub audio: Option<&'a [f32]>,
 }

@@ -25,6 +25,9 @@ pub enum StepSet {
     Reward,
     /// Episodes that stopped or ran out of steps are scored and marked ended.
     Terminate,
+    /// Observations of the episodes that ended this step, at their final poses, for callers
+    /// that ask for them (see [`crate::episodes::FinalObservationsWanted`]).
+    ObserveEnded,
     /// Ended episodes are replaced by new ones in the same step (auto-reset).
     Reset,
     /// Observations of the current (possibly new) episodes are produced for the next Act.
@@ -32,12 +35,13 @@ pub enum StepSet {
 }
 
 impl StepSet {
-    pub const ALL: [StepSet; 7] = [
+    pub const ALL: [StepSet; 8] = [
         StepSet::Act,
         StepSet::Move,
         StepSet::Measure,
         StepSet::Reward,
         StepSet::Terminate,
+        StepSet::ObserveEnded,
         StepSet::Reset,
         StepSet::Observe,
     ];
@@ -49,6 +53,7 @@ impl StepSet {
             StepSet::Measure => "measure",
             StepSet::Reward => "reward",
             StepSet::Terminate => "terminate",
+            StepSet::ObserveEnded => "observe_ended",
             StepSet::Reset => "reset",
             StepSet::Observe => "observe",
         }
@@ -212,6 +217,7 @@ impl SimulationApp {
                 StepSet::Measure,
                 StepSet::Reward,
                 StepSet::Terminate,
+                StepSet::ObserveEnded,
                 StepSet::Reset,
                 StepSet::Observe,
             )

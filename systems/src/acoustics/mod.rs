@@ -105,7 +105,10 @@ pub use impulse_rendering::{
 pub use listening_config::{InterpolationMode, ListeningConfig};
 pub use listening_grid::{CellBlend, GridPoint, ListeningGrid};
 pub use listening_scratch::ListeningScratch;
-pub use plugin::{AudioObservations, AudioPlugin, AudioSetupError, AudioSystems, AudioWorld};
+pub use plugin::{
+    AudioObservations, AudioPlugin, AudioSetupError, AudioSystems, AudioWorld,
+    EndedAudioObservations,
+};
 pub use response_interpolation::{TimeAlignment, blend_aligned, blend_binaural, interpolate_cell};
 pub use room_response::{
     Arrival, EnergyEnvelope, RoomResponse, room_impulse_response, room_impulse_responses,

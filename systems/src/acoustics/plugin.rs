@@ -2,13 +2,13 @@ use std::time::Instant;
 
 use bevy_ecs::prelude::*;
 use rayon::prelude::*;
-use vxn_components::{AgentPose, ConfigError, EpisodeSlot, Task};
+use vxn_components::{AgentPose, ConfigError, Episode, EpisodeOutcome, EpisodeSlot, Task};
 
 use super::{
     AcousticScene, AcousticsError, AudioConfig, AudioObserver, BackgroundSound, ListenerState,
     ObservationError, SoundBank, emitter_position,
 };
-use crate::episodes::{ActiveEpisode, SlotOrder};
+use crate::episodes::{ActiveEpisode, FinalObservationsWanted, SlotOrder};
 use crate::scene::SceneLibrary;
 use crate::{Plugin, SimulationApp, StepClock, StepSet, report_failure};
 
@@ -104,6 +104,55 @@ impl AudioWorld {
             (_, BackgroundSound::Sound(sound)) => Some(sound),
         }
     }
+
+    /// The listener of a slot that runs `episode` and stands at `pose` after `actions` actions:
+    /// it hears the episode's sound from its sounding object ([`emitter_position`]), the window
+    /// of the sound advancing with the actions. `None` when the episode is silent. Every
+    /// observation and final observation listens so.
+    pub fn listener_of(
+        &self,
+        scenes: &SceneLibrary,
+        episode: &Episode,
+        pose: &AgentPose,
+        actions: u64,
+    ) -> Option<ListenerState> {
+        let sound = self.sound_for(episode.task, episode.sound.sound)?;
+        let object =
+            &scenes.scenes[episode.scene as usize].objects[episode.sound.instance as usize];
+        Some(ListenerState {
+            scene: episode.scene as usize,
+            source: emitter_position(object),
+            sound,
+            position: pose.position,
+            yaw: pose.yaw,
+            step: actions,
+        })
+    }
+
+    /// Writes what `listeners[i]` hears into row `rows[i]` of `out` (rows of
+    /// [`AudioObserver::observation_len`] floats) and leaves the other rows alone: straight into
+    /// `out` when every row listens, through `scratch` otherwise.
+    fn hear_into_rows(
+        &mut self,
+        listeners: &[ListenerState],
+        rows: &[usize],
+        out: &mut [f32],
+        scratch: &mut Vec<f32>,
+    ) -> Result<(), ObservationError> {
+        let length = self.observer.observation_len();
+        if listeners.len() * length == out.len() {
+            return self
+                .observer
+                .observe(&self.scenes, &self.sounds, listeners, out);
+        }
+        scratch.resize(listeners.len() * length, 0.0);
+        self.observer
+            .observe(&self.scenes, &self.sounds, listeners, scratch)?;
+        for (row, heard) in rows.iter().zip(scratch.chunks_exact(length)) {
+            out[row * length..(row + 1) * length].copy_from_slice(heard);
+        }
+        Ok(())
+    }
 }
 
 /// The binaural observations of every slot, indexed by slot number: this step's and each
@@ -150,15 +199,42 @@ impl AudioObservations {
     }
 }
 
+/// The binaural observations of the episodes that ended in the last step, heard where they
+/// ended, when [`FinalObservationsWanted`] asks for them; empty otherwise.
+#[derive(Resource, Default)]
+pub struct EndedAudioObservations {
+    /// The slots whose episodes ended, in increasing slot order.
+    pub slots: Vec<u32>,
+    /// `[slots.len(), 12, F, T, 2]`: row `r` is the final observation of slot `slots[r]`, laid
+    /// out as [`AudioObservations::spectrograms`]; a silent episode's row holds zeros.
+    pub spectrograms: Vec<f32>,
+    /// Floats in one slot's observation, `12 · F · T · 2`.
+    pub observation_len: usize,
+    /// The rows whose episodes listen, and what each hears (in the same order).
+    listening_rows: Vec<usize>,
+    listeners: Vec<ListenerState>,
+    scratch: Vec<f32>,
+}
+
+impl EndedAudioObservations {
+    /// The final observation of the `row`-th ended slot, `[12, F, T, 2]`.
+    pub fn observation(&self, row: usize) -> &[f32] {
+        &self.spectrograms[row * self.observation_len..(row + 1) * self.observation_len]
+    }
+}
+
 /// The systems of the acoustics domain.
 #[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum AudioSystems {
     /// Makes every slot's binaural observation and new audio-goal episodes' goal sounds.
     Observations,
+    /// Makes the final observations of the episodes that ended in this step.
+    EndedObservations,
 }
 
 /// Binaural spectrogram observations of every slot, made in one batch per step (Observe), by the
-/// acoustics it carries.
+/// acoustics it carries; and, when [`FinalObservationsWanted`] asks, the final observations of
+/// ended episodes (ObserveEnded).
 pub struct AudioPlugin {
     pub world: AudioWorld,
 }
@@ -167,6 +243,14 @@ impl Plugin for AudioPlugin {
     fn build(self, app: &mut SimulationApp) {
         app.insert_resource(self.world);
         app.world.init_resource::<AudioObservations>();
+        app.world.init_resource::<EndedAudioObservations>();
+        app.world.init_resource::<FinalObservationsWanted>();
+        app.add_systems(
+            StepSet::ObserveEnded,
+            hear_ended_observations
+                .pipe(report_failure("acoustics::hear_ended_observations"))
+                .in_set(AudioSystems::EndedObservations),
+        );
         app.add_systems(
             StepSet::Observe,
             hear_observations
@@ -179,8 +263,8 @@ impl Plugin for AudioPlugin {
 /// Reads every slot's pose and episode and the scene library; writes [`AudioObservations`] and
 /// the observer's cache. Runs in Observe, after Reset, so that each slot hears its current
 /// episode where it stands; it shares no data with rendering, so the two may run side by side.
-/// Every episode's sound plays from its sounding object ([`emitter_position`]), the window of its
-/// sound advancing with the episode's step. An observer failure is the step's failure.
+/// Every episode's sound plays from its sounding object, the window of its sound advancing with
+/// the episode's step ([`AudioWorld::listener_of`]). An observer failure is the step's failure.
 pub fn hear_observations(
     mut audio: ResMut<AudioWorld>,
     scenes: Res<SceneLibrary>,
@@ -213,43 +297,23 @@ pub fn hear_observations(
         if starting && episode.task != Task::AudioGoal {
             observations.goal_sounds[slot * length..(slot + 1) * length].fill(0.0);
         }
-        let Some(sound) = audio.sound_for(episode.task, episode.sound.sound) else {
+        let actions = active.actions_taken(&clock, StepSet::Observe);
+        let Some(listener) = audio.listener_of(&scenes, episode, pose, actions) else {
             observations.spectrograms[slot * length..(slot + 1) * length].fill(0.0);
             continue;
         };
-        let object =
-            &scenes.scenes[episode.scene as usize].objects[episode.sound.instance as usize];
         observations.listening_slots.push(slot);
-        observations.listeners.push(ListenerState {
-            scene: episode.scene as usize,
-            source: emitter_position(object),
-            sound,
-            position: pose.position,
-            yaw: pose.yaw,
-            step: active.actions_taken(&clock, StepSet::Observe),
-        });
+        observations.listeners.push(listener);
         if starting && episode.task == Task::AudioGoal {
             new_goals.push(slot);
         }
     }
-    let every_slot_listens = observations.listeners.len() == order.len();
-    let out = if every_slot_listens {
-        &mut observations.spectrograms
-    } else {
-        observations
-            .scratch
-            .resize(observations.listeners.len() * length, 0.0);
-        &mut observations.scratch
-    };
-    audio
-        .observer
-        .observe(&audio.scenes, &audio.sounds, &observations.listeners, out)?;
-    if !every_slot_listens {
-        for (row, slot) in observations.listening_slots.iter().enumerate() {
-            observations.spectrograms[slot * length..(slot + 1) * length]
-                .copy_from_slice(&observations.scratch[row * length..(row + 1) * length]);
-        }
-    }
+    audio.hear_into_rows(
+        &observations.listeners,
+        &observations.listening_slots,
+        &mut observations.spectrograms,
+        &mut observations.scratch,
+    )?;
     for slot in new_goals {
         let (heard, goals) = (&observations.spectrograms, &mut observations.goal_sounds);
         goals[slot * length..(slot + 1) * length]
@@ -258,4 +322,60 @@ pub fn hear_observations(
     observations.listener_steps += observations.listeners.len() as u64;
     observations.seconds += started.elapsed().as_secs_f64();
     Ok(())
+}
+
+/// Reads [`FinalObservationsWanted`], every slot's [`EpisodeOutcome`], pose and episode and the
+/// scene library; writes [`EndedAudioObservations`] and the observer's cache. Runs in
+/// ObserveEnded, after Terminate has marked which episodes ended and before Reset replaces them,
+/// so that each ended episode is heard where it ended, by the listener [`hear_observations`]
+/// would place there ([`AudioWorld::listener_of`], with every action of the episode taken); it
+/// shares no data with rendering, so the two may run side by side. Does nothing unless final
+/// observations are wanted. An observer failure is the step's failure.
+pub fn hear_ended_observations(
+    wanted: Res<FinalObservationsWanted>,
+    mut audio: ResMut<AudioWorld>,
+    scenes: Res<SceneLibrary>,
+    clock: Res<StepClock>,
+    mut ended: ResMut<EndedAudioObservations>,
+    slots: Query<(&ActiveEpisode, &AgentPose, &EpisodeOutcome)>,
+    mut slot_order: Local<SlotOrder>,
+    entities: Query<(Entity, &EpisodeSlot)>,
+) -> Result<(), ObservationError> {
+    if !wanted.0 {
+        return Ok(());
+    }
+    let audio = &mut *audio;
+    let ended = &mut *ended;
+    ended.observation_len = audio.observer.observation_len();
+    ended.slots.clear();
+    ended.listening_rows.clear();
+    ended.listeners.clear();
+    for (slot, &entity) in slot_order.of(entities.iter()).iter().enumerate() {
+        let Ok((active, pose, outcome)) = slots.get(entity) else {
+            continue;
+        };
+        let (true, Some(prepared)) = (outcome.ended, &active.current) else {
+            continue;
+        };
+        let actions = active.actions_taken(&clock, StepSet::ObserveEnded);
+        if let Some(listener) = audio.listener_of(&scenes, &prepared.episode, pose, actions) {
+            ended.listening_rows.push(ended.slots.len());
+            ended.listeners.push(listener);
+        }
+        ended.slots.push(slot as u32);
+    }
+    // Silent rows read zeros; the others are overwritten with what they hear.
+    ended.spectrograms.clear();
+    ended
+        .spectrograms
+        .resize(ended.slots.len() * ended.observation_len, 0.0);
+    if ended.listeners.is_empty() {
+        return Ok(());
+    }
+    audio.hear_into_rows(
+        &ended.listeners,
+        &ended.listening_rows,
+        &mut ended.spectrograms,
+        &mut ended.scratch,
+    )
 }

@@ -8,7 +8,9 @@ mod source;
 #[cfg(test)]
 mod tests;
 
-pub use plugin::{EpisodeContext, EpisodeSystems, EpisodesPlugin, reset_ended_episodes};
+pub use plugin::{
+    EpisodeContext, EpisodeSystems, EpisodesPlugin, FinalObservationsWanted, reset_ended_episodes,
+};
 pub use prepared_episode::PreparedEpisode;
 pub use slot::{ActiveEpisode, SlotOrder, SlotRandom, restart_slots, spawn_slots};
 pub use source::{EpisodeQueue, EpisodeSampler, EpisodeSource};

@@ -39,6 +39,14 @@ impl Plugin for EpisodesPlugin {
     }
 }
 
+/// Whether the observations of the episodes that end in a step, at the poses they ended at, are
+/// wanted (a gymnasium-style caller returns them as each ended episode's final observation,
+/// since the same step's Reset replaces the episode before Observe). The render and acoustics
+/// domains make them in [`StepSet::ObserveEnded`] only when this is true; off by default, which
+/// costs nothing.
+#[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FinalObservationsWanted(pub bool);
+
 /// The read-only resources a reset needs.
 #[derive(SystemParam)]
 pub struct EpisodeContext<'w> {

@@ -26,16 +26,17 @@ impl ActiveEpisode {
     /// of step `clock.step`.
     ///
     /// An episode starts in the Reset set of step `started_at_step` and takes its first action in
-    /// the Act set of the next step. So a system in Reset or Observe sees `clock.step −
-    /// started_at_step` actions, while one in Act, Move, Measure, Reward or Terminate, which run
-    /// before this step's Reset, sees the action of this step still being carried out and counts
-    /// one fewer. 0 for an idle slot.
+    /// the Act set of the next step. So a system in ObserveEnded, Reset or Observe sees
+    /// `clock.step − started_at_step` actions (ObserveEnded, before this step's Reset, sees the
+    /// episode that may have just ended, with this step's action done), while one in Act, Move,
+    /// Measure, Reward or Terminate sees the action of this step still being carried out and
+    /// counts one fewer. 0 for an idle slot.
     pub fn actions_taken(&self, clock: &StepClock, stage: StepSet) -> u64 {
         if self.current.is_none() {
             return 0;
         }
         let since_start = clock.step.saturating_sub(self.started_at_step);
-        if (stage as usize) < (StepSet::Reset as usize) {
+        if (stage as usize) < (StepSet::ObserveEnded as usize) {
             since_start.saturating_sub(1)
         } else {
             since_start

@@ -76,7 +76,8 @@ pub use panorama_buffers::{PanoramaBuffers, ViewImage};
 pub use panorama_renderer::{RenderStats, render_agent_panoramas, render_panoramas, render_view};
 pub use panorama_strip::{colour_map, panorama_strip};
 pub use plugin::{
-    RenderPlugin, RenderSystems, RenderWorld, VisualObservations, render_observations,
+    EndedVisualObservations, RenderPlugin, RenderSystems, RenderWorld, VisualObservations,
+    render_ended_observations, render_observations,
 };
 pub use render_config::{MAX_RESOLUTION, RenderBackend, RenderConfig, SensorNoise};
 pub use render_error::RenderError;

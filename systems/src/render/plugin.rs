@@ -2,12 +2,12 @@ use std::time::Instant;
 
 use bevy_ecs::prelude::*;
 use image::RgbImage;
-use vxn_components::{AgentBody, AgentPose, EpisodeSlot, TargetDescription};
+use vxn_components::{AgentBody, AgentPose, EpisodeOutcome, EpisodeSlot, TargetDescription};
 
 use super::{
     ObservationRenderer, PanoramaBuffers, PanoramaCamera, RenderConfig, RenderError, RenderStats,
 };
-use crate::episodes::{ActiveEpisode, SlotOrder};
+use crate::episodes::{ActiveEpisode, FinalObservationsWanted, SlotOrder};
 use crate::oracle::OracleSystems;
 use crate::{Plugin, SimulationApp, StepClock, StepSet, report_failure};
 
@@ -53,15 +53,31 @@ impl VisualObservations {
     }
 }
 
+/// The panoramas of the episodes that ended in the last step, seen from the poses they ended
+/// at, when [`FinalObservationsWanted`] asks for them; empty otherwise.
+#[derive(Resource, Default)]
+pub struct EndedVisualObservations {
+    /// The slots whose episodes ended, in increasing slot order.
+    pub slots: Vec<u32>,
+    /// Row `r` is the final panorama of slot `slots[r]`, laid out as
+    /// [`VisualObservations::panoramas`] and with the same sensor noise as that slot's
+    /// observation would have had.
+    pub panoramas: PanoramaBuffers,
+    cameras: Vec<PanoramaCamera>,
+}
+
 /// The systems of the render domain.
 #[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum RenderSystems {
     /// Renders every slot's panorama and new episodes' goal images.
     Panoramas,
+    /// Renders the final panoramas of the episodes that ended in this step.
+    EndedPanoramas,
 }
 
 /// Panoramic RGB-D observations of every slot, rendered in one batch per step (Observe), by the
-/// renderer and settings it carries.
+/// renderer and settings it carries; and, when [`FinalObservationsWanted`] asks, the final
+/// panoramas of ended episodes (ObserveEnded).
 pub struct RenderPlugin {
     pub world: RenderWorld,
 }
@@ -70,6 +86,14 @@ impl Plugin for RenderPlugin {
     fn build(self, app: &mut SimulationApp) {
         app.insert_resource(self.world);
         app.world.init_resource::<VisualObservations>();
+        app.world.init_resource::<EndedVisualObservations>();
+        app.world.init_resource::<FinalObservationsWanted>();
+        app.add_systems(
+            StepSet::ObserveEnded,
+            render_ended_observations
+                .pipe(report_failure("render::render_ended_observations"))
+                .in_set(RenderSystems::EndedPanoramas),
+        );
         app.add_systems(
             StepSet::Observe,
             render_observations
@@ -113,23 +137,15 @@ pub fn render_observations(
             continue;
         };
         let scene = prepared.episode.scene;
-        let lift = glam::Vec3::Y * body.camera_height;
-        observations.cameras[slot] = PanoramaCamera {
-            scene,
-            position: pose.position + lift,
-            yaw: pose.yaw,
-        };
+        observations.cameras[slot] =
+            PanoramaCamera::standing_at(scene, pose.position, pose.yaw, &body);
         if let (true, TargetDescription::Image { position, yaw }) = (
             active.is_new(&clock, StepSet::Observe),
             &prepared.episode.target,
         ) {
             new_goal_views.push((
                 slot as u32,
-                PanoramaCamera {
-                    scene,
-                    position: *position + lift,
-                    yaw: *yaw,
-                },
+                PanoramaCamera::standing_at(scene, *position, *yaw, &body),
             ));
         }
     }
@@ -157,5 +173,58 @@ pub fn render_observations(
         stats.rays_cast + goal_views.len() as u64 * render.config.rays_per_view();
     observations.stats.views += stats.views + goal_views.len() as u64;
     observations.seconds += started.elapsed().as_secs_f64();
+    Ok(())
+}
+
+/// Reads [`FinalObservationsWanted`], every slot's [`EpisodeOutcome`], pose and episode; writes
+/// [`EndedVisualObservations`]. Runs in ObserveEnded, after Terminate has marked which episodes
+/// ended and before Reset replaces them, so that each ended episode is seen from the pose it
+/// ended at, through the camera [`render_observations`] would place there, with the sensor noise
+/// of this step and slot. Does nothing unless final observations are wanted. A renderer failure
+/// is the step's failure.
+pub fn render_ended_observations(
+    wanted: Res<FinalObservationsWanted>,
+    mut render: ResMut<RenderWorld>,
+    body: Res<AgentBody>,
+    clock: Res<StepClock>,
+    mut ended: ResMut<EndedVisualObservations>,
+    slots: Query<(&ActiveEpisode, &AgentPose, &EpisodeOutcome)>,
+    mut slot_order: Local<SlotOrder>,
+    entities: Query<(Entity, &EpisodeSlot)>,
+) -> Result<(), RenderError> {
+    if !wanted.0 {
+        return Ok(());
+    }
+    let ended = &mut *ended;
+    ended.slots.clear();
+    ended.cameras.clear();
+    for (slot, &entity) in slot_order.of(entities.iter()).iter().enumerate() {
+        let Ok((active, pose, outcome)) = slots.get(entity) else {
+            continue;
+        };
+        let (true, Some(prepared)) = (outcome.ended, &active.current) else {
+            continue;
+        };
+        ended.slots.push(slot as u32);
+        ended.cameras.push(PanoramaCamera::standing_at(
+            prepared.episode.scene,
+            pose.position,
+            pose.yaw,
+            &body,
+        ));
+    }
+    let render = &mut *render;
+    if ended.slots.is_empty() {
+        // Nothing ended: empty buffers, and no batch for the renderer to submit.
+        ended.panoramas.prepare(0, &render.config);
+        return Ok(());
+    }
+    render.renderer.render_agent_panoramas(
+        &ended.cameras,
+        &ended.slots,
+        &render.config,
+        clock.step,
+        &mut ended.panoramas,
+    )?;
     Ok(())
 }
