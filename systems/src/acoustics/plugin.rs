@@ -2,13 +2,13 @@ use std::time::Instant;
 
 use bevy_ecs::prelude::*;
 use rayon::prelude::*;
-use vxn_components::{AgentPose, ConfigError, Episode, EpisodeOutcome, EpisodeSlot, Task};
+use vxn_components::{AgentPose, ConfigError, Episode, EpisodeSlot, Task};
 
 use super::{
     AcousticScene, AcousticsError, AudioConfig, AudioObserver, BackgroundSound, ListenerState,
     ObservationError, SoundBank, emitter_position,
 };
-use crate::episodes::{ActiveEpisode, FinalObservationsWanted, SlotOrder};
+use crate::episodes::{ActiveEpisode, EndedEpisodes, FinalObservationsWanted, SlotOrder};
 use crate::scene::SceneLibrary;
 use crate::{Plugin, SimulationApp, StepClock, StepSet, report_failure};
 
@@ -324,24 +324,22 @@ pub fn hear_observations(
     Ok(())
 }
 
-/// Reads [`FinalObservationsWanted`], every slot's [`EpisodeOutcome`], pose and episode and the
-/// scene library; writes [`EndedAudioObservations`] and the observer's cache. Runs in
-/// ObserveEnded, after Terminate has marked which episodes ended and before Reset replaces them,
-/// so that each ended episode is heard where it ended, by the listener [`hear_observations`]
-/// would place there ([`AudioWorld::listener_of`], with every action of the episode taken); it
-/// shares no data with rendering, so the two may run side by side. Does nothing unless final
-/// observations are wanted. An observer failure is the step's failure.
+/// Reads [`FinalObservationsWanted`], the ended episodes with their final poses
+/// ([`EndedEpisodes`]) and the scene library; writes [`EndedAudioObservations`] and the
+/// observer's cache. Runs in ObserveEnded, after Terminate has marked which episodes ended and
+/// before Reset replaces them, so that each ended episode is heard where it ended, by the
+/// listener [`hear_observations`] would place there ([`AudioWorld::listener_of`], with every
+/// action of the episode taken); it shares no data with rendering, so the two may run side by
+/// side. Does nothing unless final observations are wanted. An observer failure is the step's
+/// failure.
 pub fn hear_ended_observations(
-    wanted: Res<FinalObservationsWanted>,
+    mut ended_episodes: EndedEpisodes,
     mut audio: ResMut<AudioWorld>,
     scenes: Res<SceneLibrary>,
     clock: Res<StepClock>,
     mut ended: ResMut<EndedAudioObservations>,
-    slots: Query<(&ActiveEpisode, &AgentPose, &EpisodeOutcome)>,
-    mut slot_order: Local<SlotOrder>,
-    entities: Query<(Entity, &EpisodeSlot)>,
 ) -> Result<(), ObservationError> {
-    if !wanted.0 {
+    if !ended_episodes.observations_wanted() {
         return Ok(());
     }
     let audio = &mut *audio;
@@ -350,20 +348,14 @@ pub fn hear_ended_observations(
     ended.slots.clear();
     ended.listening_rows.clear();
     ended.listeners.clear();
-    for (slot, &entity) in slot_order.of(entities.iter()).iter().enumerate() {
-        let Ok((active, pose, outcome)) = slots.get(entity) else {
-            continue;
-        };
-        let (true, Some(prepared)) = (outcome.ended, &active.current) else {
-            continue;
-        };
+    ended_episodes.for_each(|slot, active, prepared, pose| {
         let actions = active.actions_taken(&clock, StepSet::ObserveEnded);
         if let Some(listener) = audio.listener_of(&scenes, &prepared.episode, pose, actions) {
             ended.listening_rows.push(ended.slots.len());
             ended.listeners.push(listener);
         }
-        ended.slots.push(slot as u32);
-    }
+        ended.slots.push(slot);
+    });
     // Silent rows read zeros; the others are overwritten with what they hear.
     ended.spectrograms.clear();
     ended

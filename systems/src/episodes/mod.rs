@@ -9,7 +9,8 @@ mod source;
 mod tests;
 
 pub use plugin::{
-    EpisodeContext, EpisodeSystems, EpisodesPlugin, FinalObservationsWanted, reset_ended_episodes,
+    EndedEpisodes, EpisodeContext, EpisodeSystems, EpisodesPlugin, FinalObservationsWanted,
+    reset_ended_episodes,
 };
 pub use prepared_episode::PreparedEpisode;
 pub use slot::{ActiveEpisode, SlotOrder, SlotRandom, restart_slots, spawn_slots};

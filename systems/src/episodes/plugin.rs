@@ -3,7 +3,7 @@ use std::sync::Arc;
 use bevy_ecs::prelude::*;
 use bevy_ecs::query::QueryData;
 use bevy_ecs::system::SystemParam;
-use vxn_components::{EpisodeOutcome, EpisodeSlot};
+use vxn_components::{AgentPose, EpisodeOutcome, EpisodeSlot};
 
 use super::{ActiveEpisode, EpisodeSource, PreparedEpisode, SlotOrder, SlotRandom};
 use crate::navigation::NavigationLibrary;
@@ -46,6 +46,47 @@ impl Plugin for EpisodesPlugin {
 /// costs nothing.
 #[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct FinalObservationsWanted(pub bool);
+
+/// The episodes that ended in this step, read between Terminate and Reset, and whether their
+/// final observations are wanted: what the systems that make final observations read.
+#[derive(SystemParam)]
+pub struct EndedEpisodes<'w, 's> {
+    wanted: Res<'w, FinalObservationsWanted>,
+    slots: Query<
+        'w,
+        's,
+        (
+            &'static ActiveEpisode,
+            &'static AgentPose,
+            &'static EpisodeOutcome,
+        ),
+    >,
+    slot_order: Local<'s, SlotOrder>,
+    entities: Query<'w, 's, (Entity, &'static EpisodeSlot)>,
+}
+
+impl EndedEpisodes<'_, '_> {
+    /// Whether [`FinalObservationsWanted`] asks for final observations.
+    pub fn observations_wanted(&self) -> bool {
+        self.wanted.0
+    }
+
+    /// Calls `visit` with each slot whose episode ended in this step, in slot order, with the
+    /// slot's record, the ended episode and the pose it ended at.
+    pub fn for_each(
+        &mut self,
+        mut visit: impl FnMut(u32, &ActiveEpisode, &PreparedEpisode, &AgentPose),
+    ) {
+        for (slot, &entity) in self.slot_order.of(self.entities.iter()).iter().enumerate() {
+            let Ok((active, pose, outcome)) = self.slots.get(entity) else {
+                continue;
+            };
+            if let (true, Some(prepared)) = (outcome.ended, &active.current) {
+                visit(slot as u32, active, prepared, pose);
+            }
+        }
+    }
+}
 
 /// The read-only resources a reset needs.
 #[derive(SystemParam)]

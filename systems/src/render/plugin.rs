@@ -2,12 +2,12 @@ use std::time::Instant;
 
 use bevy_ecs::prelude::*;
 use image::RgbImage;
-use vxn_components::{AgentBody, AgentPose, EpisodeOutcome, EpisodeSlot, TargetDescription};
+use vxn_components::{AgentBody, AgentPose, EpisodeSlot, TargetDescription};
 
 use super::{
     ObservationRenderer, PanoramaBuffers, PanoramaCamera, RenderConfig, RenderError, RenderStats,
 };
-use crate::episodes::{ActiveEpisode, FinalObservationsWanted, SlotOrder};
+use crate::episodes::{ActiveEpisode, EndedEpisodes, FinalObservationsWanted, SlotOrder};
 use crate::oracle::OracleSystems;
 use crate::{Plugin, SimulationApp, StepClock, StepSet, report_failure};
 
@@ -176,43 +176,34 @@ pub fn render_observations(
     Ok(())
 }
 
-/// Reads [`FinalObservationsWanted`], every slot's [`EpisodeOutcome`], pose and episode; writes
-/// [`EndedVisualObservations`]. Runs in ObserveEnded, after Terminate has marked which episodes
-/// ended and before Reset replaces them, so that each ended episode is seen from the pose it
-/// ended at, through the camera [`render_observations`] would place there, with the sensor noise
-/// of this step and slot. Does nothing unless final observations are wanted. A renderer failure
-/// is the step's failure.
+/// Reads [`FinalObservationsWanted`] and the ended episodes with their final poses
+/// ([`EndedEpisodes`]); writes [`EndedVisualObservations`]. Runs in ObserveEnded, after
+/// Terminate has marked which episodes ended and before Reset replaces them, so that each ended
+/// episode is seen from the pose it ended at, through the camera [`render_observations`] would
+/// place there, with the sensor noise of this step and slot. Does nothing unless final
+/// observations are wanted. A renderer failure is the step's failure.
 pub fn render_ended_observations(
-    wanted: Res<FinalObservationsWanted>,
+    mut ended_episodes: EndedEpisodes,
     mut render: ResMut<RenderWorld>,
     body: Res<AgentBody>,
     clock: Res<StepClock>,
     mut ended: ResMut<EndedVisualObservations>,
-    slots: Query<(&ActiveEpisode, &AgentPose, &EpisodeOutcome)>,
-    mut slot_order: Local<SlotOrder>,
-    entities: Query<(Entity, &EpisodeSlot)>,
 ) -> Result<(), RenderError> {
-    if !wanted.0 {
+    if !ended_episodes.observations_wanted() {
         return Ok(());
     }
     let ended = &mut *ended;
     ended.slots.clear();
     ended.cameras.clear();
-    for (slot, &entity) in slot_order.of(entities.iter()).iter().enumerate() {
-        let Ok((active, pose, outcome)) = slots.get(entity) else {
-            continue;
-        };
-        let (true, Some(prepared)) = (outcome.ended, &active.current) else {
-            continue;
-        };
-        ended.slots.push(slot as u32);
+    ended_episodes.for_each(|slot, _, prepared, pose| {
+        ended.slots.push(slot);
         ended.cameras.push(PanoramaCamera::standing_at(
             prepared.episode.scene,
             pose.position,
             pose.yaw,
             &body,
         ));
-    }
+    });
     let render = &mut *render;
     if ended.slots.is_empty() {
         // Nothing ended: empty buffers, and no batch for the renderer to submit.
