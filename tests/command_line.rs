@@ -153,7 +153,11 @@ fn set_replaces_scenario_keys_and_a_bad_override_is_named() {
         ],
         "2",
     );
-    assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
+    assert!(
+        result.status.success(),
+        "{}",
+        String::from_utf8_lossy(&result.stderr)
+    );
     let report: serde_json::Value =
         serde_json::from_slice(&std::fs::read(output.join("report.json")).unwrap()).unwrap();
     // One object-goal episode on each of the default splits.
@@ -170,7 +174,14 @@ fn set_replaces_scenario_keys_and_a_bad_override_is_named() {
         ("rules.max_steps", "expected KEY=VALUE"),
     ] {
         let result = vxn_engine(
-            &["run", &scenario, "--output", output.to_str().unwrap(), "--set", set],
+            &[
+                "run",
+                &scenario,
+                "--output",
+                output.to_str().unwrap(),
+                "--set",
+                set,
+            ],
             "2",
         );
         let stderr = String::from_utf8_lossy(&result.stderr);

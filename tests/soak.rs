@@ -64,7 +64,10 @@ fn a_short_soak_prints_its_samples_and_finds_every_value_finite() {
     assert!(last["episodes_started"].as_u64().unwrap() > 4, "{progress}");
     assert_eq!(last["slots_turned_over"], 4, "{progress}");
     // The untrained VIENNA remembers its slots' episodes in key/value caches.
-    assert!(last["policy_memory_bytes"].as_u64().unwrap() > 0, "{progress}");
+    assert!(
+        last["policy_memory_bytes"].as_u64().unwrap() > 0,
+        "{progress}"
+    );
     assert!(last["audio_cache"]["bytes"].as_u64().unwrap() > 0);
     if cfg!(target_os = "linux") {
         assert!(last["rss_bytes"].as_u64().unwrap() > 0);

@@ -165,7 +165,10 @@ impl ScenarioOverride {
     /// (an inline table's field) or the table it sets a key of is not a table.
     fn concerns(&self, key: &str) -> bool {
         let within = |outer: &str, inner: &str| {
-            inner == outer || inner.strip_prefix(outer).is_some_and(|rest| rest.starts_with('.'))
+            inner == outer
+                || inner
+                    .strip_prefix(outer)
+                    .is_some_and(|rest| rest.starts_with('.'))
         };
         within(&self.key, key) || within(key, &self.key)
     }
@@ -226,9 +229,8 @@ impl ScenarioFile {
 }
 
 fn read_scenario_text(path: &Path) -> Result<String, ScenarioError> {
-    std::fs::read_to_string(path).map_err(|error| {
-        ConfigError::whole(format!("cannot be read: {error}")).in_file(path, None)
-    })
+    std::fs::read_to_string(path)
+        .map_err(|error| ConfigError::whole(format!("cannot be read: {error}")).in_file(path, None))
 }
 
 impl Scenario {
@@ -747,10 +749,8 @@ mod tests {
     }
 
     fn with_overrides(text: &str, overrides: &[&str]) -> Result<Scenario, ScenarioError> {
-        let overrides: Vec<ScenarioOverride> = overrides
-            .iter()
-            .map(|text| text.parse().unwrap())
-            .collect();
+        let overrides: Vec<ScenarioOverride> =
+            overrides.iter().map(|text| text.parse().unwrap()).collect();
         Scenario::parse_with_overrides(text, Path::new("scenarios/test.toml"), &overrides)
     }
 
@@ -792,11 +792,17 @@ mod tests {
         let message = with_overrides(text, &["rules.max_steps=\"many\""])
             .unwrap_err()
             .to_string();
-        assert!(message.contains("set by the override rules.max_steps"), "{message}");
+        assert!(
+            message.contains("set by the override rules.max_steps"),
+            "{message}"
+        );
         let message = with_overrides(text, &["rules.steps_max=3"])
             .unwrap_err()
             .to_string();
-        assert!(message.contains("set by the override rules.steps_max=3"), "{message}");
+        assert!(
+            message.contains("set by the override rules.steps_max=3"),
+            "{message}"
+        );
     }
 
     #[test]

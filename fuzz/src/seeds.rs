@@ -93,7 +93,11 @@ fn write_episode_seeds(directory: &Path) -> anyhow::Result<()> {
     let scenario = scratch.join("world.toml");
     std::fs::write(&scenario, EPISODE_WORLD_SCENARIO)?;
     let dataset = scratch.join("dataset");
-    vxn_engine::commands::generate_dataset(&vxn_engine::scenario::ScenarioFile::new(&scenario), &dataset, 2)?;
+    vxn_engine::commands::generate_dataset(
+        &vxn_engine::scenario::ScenarioFile::new(&scenario),
+        &dataset,
+        2,
+    )?;
     std::fs::create_dir_all(directory)?;
     for (task, split) in EPISODE_FILE_KINDS {
         let from = episode_file_path(&dataset, task, split);

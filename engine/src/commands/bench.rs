@@ -86,7 +86,8 @@ pub struct AudioBenchReport {
 /// Steps the scenario's `[bench]` configuration and prints throughput.
 pub fn bench(source: &ScenarioFile, json: bool) -> anyhow::Result<()> {
     let scenario = source.load()?;
-    let report = measure(&scenario).with_context(|| format!("benchmarking {}", source.path.display()))?;
+    let report =
+        measure(&scenario).with_context(|| format!("benchmarking {}", source.path.display()))?;
     if json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {

@@ -110,9 +110,9 @@ impl SoakSample {
     /// Whether memory can have reached its steady state by this sample: every one of `agents`
     /// slots has ended an episode and the audio cache, if any, is full.
     fn is_warm(&self, agents: u32) -> bool {
-        let cache_full = self.audio_cache.is_none_or(|cache| {
-            cache.bytes as f64 >= FULL_CACHE_SHARE * cache.bound_bytes as f64
-        });
+        let cache_full = self
+            .audio_cache
+            .is_none_or(|cache| cache.bytes as f64 >= FULL_CACHE_SHARE * cache.bound_bytes as f64);
         self.slots_turned_over >= agents && cache_full
     }
 }
@@ -161,9 +161,9 @@ pub struct SoakReport {
 /// Judges a soak of `agents` slots from its `samples` (in time order), of which at least the
 /// first `min_warmup_seconds` are warm-up.
 pub fn soak_verdict(samples: &[SoakSample], agents: u32, min_warmup_seconds: f64) -> SoakVerdict {
-    let baseline = samples.iter().position(|sample| {
-        sample.elapsed_seconds >= min_warmup_seconds && sample.is_warm(agents)
-    });
+    let baseline = samples
+        .iter()
+        .position(|sample| sample.elapsed_seconds >= min_warmup_seconds && sample.is_warm(agents));
     let last = samples.last();
     let peak = |sample: Option<&SoakSample>| sample.map_or(0, |sample| sample.peak_rss_bytes);
     let baseline_peak_rss_bytes = peak(baseline.map(|index| &samples[index]));
@@ -453,9 +453,10 @@ fn sample_line(sample: &SoakSample) -> String {
             )
         },
     );
-    let policy_memory = sample
-        .policy_memory_bytes
-        .map_or_else(|| "none".to_string(), |bytes| format!("{:.1}", mebibytes(bytes)));
+    let policy_memory = sample.policy_memory_bytes.map_or_else(
+        || "none".to_string(),
+        |bytes| format!("{:.1}", mebibytes(bytes)),
+    );
     format!(
         "{:>7.2} min {:>5} {:>12} {:>9} {:>12} {:>7} {:>9} {:>9.1} {:>11} {:>5}  {:<51} {}",
         sample.elapsed_seconds / 60.0,
@@ -587,7 +588,10 @@ mod tests {
         let verdict = soak_verdict(&samples, AGENTS, 0.0);
         assert_eq!(verdict.warm_at_seconds, None);
         assert!(!verdict.passed);
-        assert!(verdict.failures[0].contains("warm-up never ended"), "{verdict:?}");
+        assert!(
+            verdict.failures[0].contains("warm-up never ended"),
+            "{verdict:?}"
+        );
     }
 
     #[test]
