@@ -327,7 +327,20 @@ fn an_episode_out_of_steps_finally_observes_its_last_pose_not_its_successor() {
         rgb_stddev: 3.0,
         depth_stddev: 0.01,
     };
-    let mut scenario = final_observation_scenario(3, Some(noise));
+    check_final_observations_against_fresh_ones(Some(noise));
+}
+
+/// Without noise, the slot that stops reuses the panorama it stopped on while the others are
+/// rendered: rows of both kinds must match a fresh render.
+#[test]
+fn reused_and_rendered_final_panoramas_both_match_a_fresh_render() {
+    check_final_observations_against_fresh_ones(None);
+}
+
+/// Steps [`StopsInSlotOne`] on 3-step audio-goal episodes and checks every final observation
+/// against a render and a hearing of its own at the pose the episode ended at.
+fn check_final_observations_against_fresh_ones(noise: Option<SensorNoise>) {
+    let mut scenario = final_observation_scenario(3, noise);
     // Quarter-second windows: each step of an episode hears the next window of its sound.
     let listening = &mut scenario.audio.as_mut().unwrap().listening;
     listening.spectrogram.duration_seconds = 0.25;

@@ -113,6 +113,17 @@ impl PanoramaBuffers {
         self.depth_resolution * self.depth_resolution
     }
 
+    /// Copies agent `from`'s panorama in `source` (of the same shape) into this buffer's agent
+    /// `to`.
+    pub(crate) fn copy_agent(&mut self, to: usize, source: &PanoramaBuffers, from: usize) {
+        let rgb_row = SUB_VIEW_COUNT * self.rgb_view_len();
+        let depth_row = SUB_VIEW_COUNT * self.depth_view_len();
+        self.rgb[to * rgb_row..][..rgb_row]
+            .copy_from_slice(&source.rgb[from * rgb_row..][..rgb_row]);
+        self.depth[to * depth_row..][..depth_row]
+            .copy_from_slice(&source.depth[from * depth_row..][..depth_row]);
+    }
+
     /// Both arrays, mutably, for the renderer.
     pub(crate) fn arrays_mut(&mut self) -> (&mut [u8], &mut [f32]) {
         (&mut self.rgb, &mut self.depth)

@@ -63,7 +63,13 @@ pub struct EndedVisualObservations {
     /// [`VisualObservations::panoramas`] and with the same sensor noise as that slot's
     /// observation would have had.
     pub panoramas: PanoramaBuffers,
+    /// The rows reused from the step before's panoramas, and those rendered.
+    reused_rows: Vec<usize>,
+    rendered_rows: Vec<usize>,
+    /// The rendered rows' slots and cameras, and their panoramas in that order.
+    rendered_slots: Vec<u32>,
     cameras: Vec<PanoramaCamera>,
+    rendered: PanoramaBuffers,
 }
 
 /// The systems of the render domain.
@@ -176,46 +182,67 @@ pub fn render_observations(
     Ok(())
 }
 
-/// Reads [`FinalObservationsWanted`] and the ended episodes with their final poses
-/// ([`EndedEpisodes`]); writes [`EndedVisualObservations`]. Runs in ObserveEnded, after
-/// Terminate has marked which episodes ended and before Reset replaces them, so that each ended
-/// episode is seen from the pose it ended at, through the camera [`render_observations`] would
-/// place there, with the sensor noise of this step and slot. Does nothing unless final
-/// observations are wanted. A renderer failure is the step's failure.
+/// Reads [`FinalObservationsWanted`], the ended episodes with their final poses
+/// ([`EndedEpisodes`]) and the panoramas Observe made in the step before ([`VisualObservations`]);
+/// writes [`EndedVisualObservations`]. Runs in ObserveEnded, after Terminate has marked which
+/// episodes ended and before Reset replaces them, so that each ended episode is seen from the
+/// pose it ended at, through the camera [`render_observations`] would place there, with the
+/// sensor noise of this step and slot. Without sensor noise, a slot whose camera has not moved
+/// since that panorama (a STOP, a blocked move) reuses it: the renderer would draw the same
+/// pixels. Does nothing unless final observations are wanted. A renderer failure is the step's
+/// failure.
 pub fn render_ended_observations(
     mut ended_episodes: EndedEpisodes,
     mut render: ResMut<RenderWorld>,
     body: Res<AgentBody>,
     clock: Res<StepClock>,
+    observations: Res<VisualObservations>,
     mut ended: ResMut<EndedVisualObservations>,
 ) -> Result<(), RenderError> {
     if !ended_episodes.observations_wanted() {
         return Ok(());
     }
     let ended = &mut *ended;
-    ended.slots.clear();
-    ended.cameras.clear();
-    ended_episodes.for_each(|slot, _, prepared, pose| {
-        ended.slots.push(slot);
-        ended.cameras.push(PanoramaCamera::standing_at(
-            prepared.episode.scene,
-            pose.position,
-            pose.yaw,
-            &body,
-        ));
-    });
     let render = &mut *render;
-    if ended.slots.is_empty() {
-        // Nothing ended: empty buffers, and no batch for the renderer to submit.
-        ended.panoramas.prepare(0, &render.config);
+    let reusable = render.config.noise.is_none();
+    ended.slots.clear();
+    ended.reused_rows.clear();
+    ended.rendered_rows.clear();
+    ended.cameras.clear();
+    ended.rendered_slots.clear();
+    ended_episodes.for_each(|slot, _, prepared, pose| {
+        let camera =
+            PanoramaCamera::standing_at(prepared.episode.scene, pose.position, pose.yaw, &body);
+        let row = ended.slots.len();
+        ended.slots.push(slot);
+        if reusable && observations.cameras.get(slot as usize) == Some(&camera) {
+            ended.reused_rows.push(row);
+        } else {
+            ended.rendered_rows.push(row);
+            ended.rendered_slots.push(slot);
+            ended.cameras.push(camera);
+        }
+    });
+    ended.panoramas.prepare(ended.slots.len(), &render.config);
+    for &row in &ended.reused_rows {
+        let slot = ended.slots[row] as usize;
+        ended
+            .panoramas
+            .copy_agent(row, &observations.panoramas, slot);
+    }
+    if ended.cameras.is_empty() {
+        // Nothing to draw: no batch for the renderer to submit.
         return Ok(());
     }
     render.renderer.render_agent_panoramas(
         &ended.cameras,
-        &ended.slots,
+        &ended.rendered_slots,
         &render.config,
         clock.step,
-        &mut ended.panoramas,
+        &mut ended.rendered,
     )?;
+    for (rendered, &row) in ended.rendered_rows.iter().enumerate() {
+        ended.panoramas.copy_agent(row, &ended.rendered, rendered);
+    }
     Ok(())
 }
