@@ -11,6 +11,11 @@ use pyo3::prelude::*;
 
 pub use simulator::Simulator;
 
+/// The allocator of the `vxn-engine` binary, for the same reason (flat memory in long runs) and
+/// so that stepping from Python runs the same code as the engine's own bench.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// The native module: the simulator class and the constants the spaces are built from.
 #[pymodule]
 #[pyo3(name = "_native")]

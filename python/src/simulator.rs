@@ -74,6 +74,21 @@ impl SensorShapes {
     }
 }
 
+/// What `step` returns: every slot's reward, and whether its episode was terminated or
+/// truncated.
+type StepArrays<'py> = (
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<bool>>,
+    Bound<'py, PyArray1<bool>>,
+);
+
+/// What `ended_episodes` returns: the ended slots, their final observations and their metrics.
+type EndedEpisodeArrays<'py> = (
+    Bound<'py, PyArray1<i64>>,
+    Bound<'py, PyDict>,
+    Bound<'py, PyDict>,
+);
+
 /// What the last step did to every slot, in slot order.
 #[derive(Default)]
 struct StepResults {
@@ -431,11 +446,7 @@ impl Simulator {
         &mut self,
         py: Python<'py>,
         actions: PyReadonlyArrayDyn<'py, i64>,
-    ) -> PyResult<(
-        Bound<'py, PyArray1<f64>>,
-        Bound<'py, PyArray1<bool>>,
-        Bound<'py, PyArray1<bool>>,
-    )> {
+    ) -> PyResult<StepArrays<'py>> {
         self.check_open()?;
         if self.resets == 0 {
             return Err(PyRuntimeError::new_err("call reset() before step()"));
@@ -481,14 +492,7 @@ impl Simulator {
     /// The slots whose episodes ended in the last step, with their final observations (at the
     /// pose each episode ended at, with its task and target) and metrics, all copies:
     /// `(slots, observations, metrics)`.
-    fn ended_episodes<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> PyResult<(
-        Bound<'py, PyArray1<i64>>,
-        Bound<'py, PyDict>,
-        Bound<'py, PyDict>,
-    )> {
+    fn ended_episodes<'py>(&self, py: Python<'py>) -> PyResult<EndedEpisodeArrays<'py>> {
         self.check_open()?;
         let results = &self.results;
         let ended: Vec<i64> = results.ended.iter().map(|&slot| slot as i64).collect();

@@ -215,19 +215,22 @@ class VectorEnv(_VectorEnvBase):
             if len(slots):
                 mask = np.zeros(self.num_envs, dtype=bool)
                 mask[slots] = True
+                # One dict per ended env, built in bulk: iterating an array yields its rows.
+                names = list(finals)
+                rows = np.empty(len(slots), dtype=object)
+                rows[:] = [dict(zip(names, values)) for values in zip(*finals.values())]
                 final_obs = np.full(self.num_envs, None, dtype=object)
-                for row, slot in enumerate(slots):
-                    final_obs[slot] = _rows(finals, row)
+                final_obs[slots] = rows
                 final_info: dict[str, Any] = {}
                 for name in METRICS:
                     values = np.zeros(self.num_envs, dtype=np.float64)
                     values[slots] = metrics[name]
                     final_info[name] = values
-                    final_info[f"_{name}"] = mask.copy()
+                    final_info[f"_{name}"] = mask
                 infos["final_obs"] = final_obs
                 infos["_final_obs"] = mask
                 infos["final_info"] = final_info
-                infos["_final_info"] = mask.copy()
+                infos["_final_info"] = mask
         infos["active"] = self._simulator.active()
         return infos
 
