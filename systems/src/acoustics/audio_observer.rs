@@ -4,6 +4,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 
 use glam::Vec3;
+use half::f16;
 use rayon::prelude::*;
 use thiserror::Error;
 use vxn_components::{ConfigError, ObjectInstance, SUB_VIEW_COUNT, SUB_VIEW_SPACING_RADIANS};
@@ -84,9 +85,10 @@ pub enum ObservationError {
 ///   sound, window of the sound, heading rounded within 30°): an episode's headings are its
 ///   start heading plus multiples of 30°, so one entry serves all of them.
 ///
-/// Both share one memory bound ([`ListeningConfig::cache_mebibytes`], 3 GiB by default) and are
-/// evicted least recently used first at the end of each batch; a batch's own entries stay until
-/// it is done. Results do not depend on what is cached.
+/// Both share one memory bound ([`ListeningConfig::cache_mebibytes`], 3 GiB by default): before
+/// a batch caches new entries, entries it does not use are evicted for them, least recently used
+/// first, and the new spectrograms reuse the evicted ones' buffers; a batch's own entries stay
+/// until it is done. Results do not depend on what is cached.
 pub struct AudioObserver {
     acoustics: AcousticsConfig,
     listening: ListeningConfig,
@@ -220,7 +222,6 @@ impl AudioObserver {
                 self.interpolate_spectrograms(sounds, listeners, &blends, out);
             }
         }
-        self.cache.evict();
         Ok(())
     }
 
@@ -251,7 +252,6 @@ impl AudioObserver {
                 }
             })
             .collect();
-        self.cache.evict();
         Ok(heard)
     }
 
@@ -387,6 +387,8 @@ impl AudioObserver {
                 first.source_position(),
                 &points,
             );
+            self.cache
+                .make_room(responses.iter().map(ObservationCache::response_bytes).sum());
             for (key, response) in keys.into_iter().zip(responses) {
                 self.cache.insert_response(key, response);
             }
@@ -456,35 +458,52 @@ impl AudioObserver {
             }
         }
         let groups: Vec<_> = missing.into_iter().collect();
-        let computed: Vec<Vec<(SpectrogramKey, Vec<f32>)>> = groups
-            .par_iter()
-            .map_init(
-                || self.listening_scratch(),
-                |scratch, ((response_key, heading), windows)| {
-                    let response = self.cache.response(response_key).expect("ensured");
-                    let yaws = sub_view_yaws(self.heading_yaw(*heading));
-                    let responses =
-                        render_binaural_directions(response, &yaws, &self.acoustics, &self.head);
-                    windows
-                        .iter()
-                        .map(|&(sound, segment)| {
-                            let mut spectrograms = vec![0.0; self.observation_len()];
-                            self.set_source(sounds, sound, u64::from(segment), &mut scratch.0);
-                            self.write_observation(&responses, &mut scratch.0, &mut spectrograms);
-                            let key = SpectrogramKey {
-                                response: *response_key,
-                                sound,
-                                segment,
-                                heading: *heading,
-                            };
-                            (key, spectrograms)
-                        })
-                        .collect()
-                },
-            )
+        // Room for the new entries first, so that the cache stays within its bound, and their
+        // buffers from the entries evicted for them where there are some.
+        let values = self.observation_len();
+        let count: usize = groups.iter().map(|(_, windows)| windows.len()).sum();
+        let mut spare_buffers = self
+            .cache
+            .make_room(count * ObservationCache::spectrogram_bytes(values));
+        let mut buffers: Vec<Vec<Vec<f16>>> = groups
+            .iter()
+            .map(|(_, windows)| {
+                windows
+                    .iter()
+                    .map(|_| {
+                        spare_buffers
+                            .pop()
+                            .unwrap_or_else(|| vec![f16::ZERO; values])
+                    })
+                    .collect()
+            })
             .collect();
-        for (key, spectrograms) in computed.into_iter().flatten() {
-            self.cache.insert_spectrogram(key, &spectrograms);
+        groups.par_iter().zip(&mut buffers).for_each_init(
+            || (self.listening_scratch(), vec![0.0; values]),
+            |(scratch, spectrograms), (((response_key, heading), windows), buffers)| {
+                let response = self.cache.response(response_key).expect("ensured");
+                let yaws = sub_view_yaws(self.heading_yaw(*heading));
+                let responses =
+                    render_binaural_directions(response, &yaws, &self.acoustics, &self.head);
+                for (&(sound, segment), buffer) in windows.iter().zip(buffers) {
+                    self.set_source(sounds, sound, u64::from(segment), &mut scratch.0);
+                    self.write_observation(&responses, &mut scratch.0, spectrograms);
+                    for (half, &value) in buffer.iter_mut().zip(spectrograms.iter()) {
+                        *half = f16::from_f32(value);
+                    }
+                }
+            },
+        );
+        for (((response, heading), windows), buffers) in groups.into_iter().zip(buffers) {
+            for ((sound, segment), buffer) in windows.into_iter().zip(buffers) {
+                let key = SpectrogramKey {
+                    response,
+                    sound,
+                    segment,
+                    heading,
+                };
+                self.cache.insert_spectrogram(key, buffer);
+            }
         }
     }
 

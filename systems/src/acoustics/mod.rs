@@ -54,9 +54,11 @@
 //!   headings are its start heading plus multiples of 30°, so one entry serves every heading of
 //!   an episode (and of every episode whose start heading rounds alike).
 //!
-//! Eviction: at the end of each batch of observations, entries not used by it go, least recently
-//! used first, until the cache fits its bound; a batch's own entries are kept until it is done
-//! (so one batch may briefly exceed the bound by its own working set, four corners per listener).
+//! Eviction: before a batch of observations caches new entries, entries not used by the batch
+//! go, least recently used first, until the new ones fit the bound, and the new spectrograms are
+//! written into the evicted ones' buffers, so a cache at its bound keeps its memory instead of
+//! freeing and allocating tens of megabytes every step. A batch's own entries are kept until it
+//! is done (so one batch may exceed the bound by its own working set, four corners per listener).
 //! What is cached never changes results: an evicted entry is recomputed bit for bit.
 //!
 //! # In the simulation

@@ -120,28 +120,40 @@ impl ObservationCache {
             .map(|entry| entry.value.as_slice())
     }
 
-    pub fn insert_response(&mut self, key: ResponseKey, response: RoomResponse) {
-        let bytes = size_of::<RoomResponse>()
+    /// Bytes counted for caching `response`.
+    pub fn response_bytes(response: &RoomResponse) -> usize {
+        size_of::<RoomResponse>()
             + response.arrivals.capacity() * size_of::<Arrival>()
-            + response.tail.band_energy.capacity() * size_of::<BandValues>();
+            + response.tail.band_energy.capacity() * size_of::<BandValues>()
+            + ENTRY_OVERHEAD_BYTES
+    }
+
+    /// Bytes counted for caching spectrograms of `values` half-precision values.
+    pub fn spectrogram_bytes(values: usize) -> usize {
+        values * size_of::<f16>() + ENTRY_OVERHEAD_BYTES
+    }
+
+    /// Caches `response`; make room for it first ([`Self::make_room`]).
+    pub fn insert_response(&mut self, key: ResponseKey, response: RoomResponse) {
+        let bytes = Self::response_bytes(&response);
         self.used_bytes += insert(&mut self.responses, key, response, bytes, self.batch);
     }
 
-    /// Caches `spectrograms`, rounded to half precision.
-    pub fn insert_spectrogram(&mut self, key: SpectrogramKey, spectrograms: &[f32]) {
-        let spectrograms: Vec<f16> = spectrograms
-            .iter()
-            .map(|&value| f16::from_f32(value))
-            .collect();
-        let bytes = spectrograms.capacity() * size_of::<f16>();
+    /// Caches `spectrograms`, at half precision; make room for them first ([`Self::make_room`]).
+    pub fn insert_spectrogram(&mut self, key: SpectrogramKey, spectrograms: Vec<f16>) {
+        let bytes = Self::spectrogram_bytes(spectrograms.capacity());
         self.used_bytes += insert(&mut self.spectrograms, key, spectrograms, bytes, self.batch);
     }
 
-    /// Evicts entries not used by the current batch, least recently used first, until the
-    /// entries fit the bound (or only the current batch's remain).
-    pub fn evict(&mut self) {
-        if self.used_bytes <= self.bound_bytes {
-            return;
+    /// Evicts entries not used by the current batch, least recently used first, until
+    /// `incoming_bytes` more fit the bound (or only the current batch's entries remain), and
+    /// gives back the evicted spectrograms' buffers for the new entries to reuse: a cache at
+    /// its bound then holds its memory instead of freeing and allocating it again every batch.
+    pub fn make_room(&mut self, incoming_bytes: usize) -> Vec<Vec<f16>> {
+        let fits = |used_bytes: usize| used_bytes + incoming_bytes <= self.bound_bytes;
+        let mut spare_buffers = Vec::new();
+        if fits(self.used_bytes) {
+            return spare_buffers;
         }
         let batch = self.batch;
         let older = |last_used: u64| last_used < batch;
@@ -159,17 +171,19 @@ impl ObservationCache {
             .collect();
         candidates.sort_unstable();
         for (_, key) in candidates {
-            if self.used_bytes <= self.bound_bytes {
+            if fits(self.used_bytes) {
                 break;
             }
             let freed = match key {
                 EntryKey::Response(key) => self.responses.remove(&key).map(|entry| entry.bytes),
-                EntryKey::Spectrogram(key) => {
-                    self.spectrograms.remove(&key).map(|entry| entry.bytes)
-                }
+                EntryKey::Spectrogram(key) => self.spectrograms.remove(&key).map(|entry| {
+                    spare_buffers.push(entry.value);
+                    entry.bytes
+                }),
             };
             self.used_bytes -= freed.expect("candidates are cached");
         }
+        spare_buffers
     }
 
     /// Drops every entry.
@@ -186,7 +200,7 @@ fn touch<K: Eq + Hash, T>(map: &mut HashMap<K, Entry<T>>, key: &K, batch: u64) -
         .is_some()
 }
 
-/// Inserts an entry of `bytes` (plus the overhead) and gives the growth of the used bytes.
+/// Inserts an entry of `bytes` (its overhead included) and gives the growth of the used bytes.
 fn insert<K: Eq + Hash, T>(
     map: &mut HashMap<K, Entry<T>>,
     key: K,
@@ -194,7 +208,6 @@ fn insert<K: Eq + Hash, T>(
     bytes: usize,
     batch: u64,
 ) -> usize {
-    let bytes = bytes + ENTRY_OVERHEAD_BYTES;
     let entry = Entry {
         value,
         bytes,
@@ -220,30 +233,45 @@ mod tests {
         }
     }
 
+    /// Makes room for one entry of `values` and caches it, in a buffer the eviction gave back
+    /// when there is one.
+    fn insert(cache: &mut ObservationCache, x: i32, values: usize) {
+        let spare = cache.make_room(ObservationCache::spectrogram_bytes(values));
+        let buffer = spare
+            .into_iter()
+            .next()
+            .unwrap_or_else(|| vec![f16::from_f32(x as f32); values]);
+        cache.insert_spectrogram(key(x), buffer);
+    }
+
     #[test]
-    fn the_least_recently_used_entries_go_first_and_the_current_batch_stays() {
-        let entry_bytes = 1000 * size_of::<f16>() + ENTRY_OVERHEAD_BYTES;
+    fn the_least_recently_used_entries_make_room_and_the_current_batch_stays() {
+        let values = 1000;
+        let entry_bytes = ObservationCache::spectrogram_bytes(values);
         let mut cache = ObservationCache::new(3 * entry_bytes);
         for x in 0..3 {
             cache.start_batch();
-            cache.insert_spectrogram(key(x), &[0.0; 1000]);
-            cache.evict();
+            insert(&mut cache, x, values);
         }
         assert_eq!(cache.used_bytes(), 3 * entry_bytes);
-        // Entry 0 is used again, so entry 1 is now the least recently used.
+        // Entry 0 is used again, so entry 1 is now the least recently used: it makes room,
+        // and its buffer comes back for reuse.
         cache.start_batch();
         assert!(cache.touch_spectrogram(&key(0)));
-        cache.insert_spectrogram(key(3), &[0.0; 1000]);
-        cache.evict();
+        let spare = cache.make_room(entry_bytes);
         assert!(cache.spectrogram(&key(1)).is_none());
+        assert_eq!(spare.len(), 1);
+        assert_eq!(spare[0][0].to_f32(), 1.0);
         assert!(cache.spectrogram(&key(0)).is_some() && cache.spectrogram(&key(2)).is_some());
-        assert_eq!(cache.used_bytes(), 3 * entry_bytes);
+        assert_eq!(cache.used_bytes(), 2 * entry_bytes);
+        // Room that is already there evicts nothing.
+        assert!(cache.make_room(entry_bytes).is_empty());
+        assert_eq!(cache.entry_counts(), (0, 2));
         // A batch larger than the bound keeps its own entries.
         cache.start_batch();
         for x in 10..15 {
-            cache.insert_spectrogram(key(x), &[0.0; 1000]);
+            insert(&mut cache, x, values);
         }
-        cache.evict();
         assert_eq!(cache.entry_counts(), (0, 5));
         assert_eq!(cache.used_bytes(), 5 * entry_bytes);
     }
