@@ -1,6 +1,7 @@
 //! `vxn-fuzz seed-corpus`: writes the generated seed files of `fuzz/corpus/` (episode files,
 //! WAVs, checkpoints, optimizer states); the scenario seeds are copies of `scenarios/`, and the
-//! SOFA seed is the installed KEMAR set (see [`crate::targets::INSTALLED_SOFA`]).
+//! SOFA seed is a subset of MIT's KEMAR set written by
+//! `systems/src/acoustics/test_data/make_sofa_fixtures.py` (no HDF5 writer is in the tree).
 
 use std::path::Path;
 

@@ -296,13 +296,10 @@ impl Target for WavTarget {
     }
 }
 
-/// Where Debian's `libmysofa1` installs MIT's KEMAR HRTF set. No SOFA file small enough to
-/// commit could be made here (SOFA is HDF5, and no HDF5 writer is at hand), so the `sofa`
-/// target's seeds are this file, read when a run starts, and any files in its corpus directory.
-pub const INSTALLED_SOFA: &str = "/usr/share/libmysofa/MIT_KEMAR_normal_pinna.sofa";
-
-/// The sample rate of the KEMAR set: opening at this rate skips resampling, which keeps
-/// executions fast; every fourth execution resamples to 16 kHz as scenarios usually do.
+/// The sample rate of the KEMAR subset in the corpus (written by
+/// `systems/src/acoustics/test_data/make_sofa_fixtures.py`): opening at this rate skips
+/// resampling, which keeps executions fast; every fourth execution resamples to 16 kHz as
+/// scenarios usually do.
 const SOFA_NATIVE_RATE: u32 = 44_100;
 
 /// SOFA HRTF files through `MeasuredHead::open` (sofar's HDF5 reader and resampler).
@@ -318,28 +315,6 @@ impl Target for SofaTarget {
             name: "head.sofa",
             text: false,
         }]
-    }
-
-    fn seeds(&self, corpus: &Path) -> anyhow::Result<Vec<Input>> {
-        let mut seeds = if corpus.is_dir() {
-            std::fs::read_dir(corpus)?
-                .map(|entry| {
-                    Ok(Input {
-                        parts: vec![read(&entry?.path())?],
-                        variant: 0,
-                    })
-                })
-                .collect::<anyhow::Result<Vec<_>>>()?
-        } else {
-            Vec::new()
-        };
-        seeds.push(Input {
-            parts: vec![read(Path::new(INSTALLED_SOFA)).context(
-                "the sofa target needs MIT's KEMAR set (apt install libmysofa1) as its seed",
-            )?],
-            variant: 0,
-        });
-        Ok(seeds)
     }
 
     fn read(&self, input: &Input, work: &Path) -> Result<(), String> {

@@ -3,9 +3,7 @@
 
 use std::path::Path;
 
-use vxn_systems::system_packages::skip_or_fail_without;
-
-use crate::targets::{INSTALLED_SOFA, Input, InputFile, TARGET_NAMES, Target, target};
+use crate::targets::{Input, InputFile, TARGET_NAMES, Target, target};
 use crate::worker::{
     Budget, FindingKind, WorkerOptions, load_finding, normalise_message, run_worker,
 };
@@ -31,8 +29,8 @@ fn short_run(
     run_worker(target, &options, &mut reports).unwrap()
 }
 
-/// Executions per target in the test: a few hundred, fewer for the 1 MB SOFA seed, so that
-/// the whole test stays within seconds in the dev profile.
+/// Executions per target in the test: a few hundred, fewer for the SOFA seed (sofar's parser
+/// is slow in the dev profile), so that the whole test stays within seconds.
 fn executions_in_test(name: &str) -> u64 {
     match name {
         "sofa" => 40,
@@ -44,10 +42,6 @@ fn executions_in_test(name: &str) -> u64 {
 #[test]
 fn every_target_accepts_its_seeds_and_survives_a_short_seeded_run() {
     for name in TARGET_NAMES {
-        if name == "sofa" && !Path::new(INSTALLED_SOFA).exists() {
-            skip_or_fail_without("libmysofa1", &format!("{INSTALLED_SOFA} is missing"));
-            continue;
-        }
         let target = target(name).unwrap();
         let findings = tempfile::tempdir().unwrap();
         let summary = short_run(target.as_ref(), executions_in_test(name), findings.path());

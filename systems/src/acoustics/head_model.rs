@@ -10,6 +10,46 @@ use vxn_components::forward_of;
 
 use super::SphericalHead;
 
+/// The fields of a SOFA file whose values are checked to be finite, as the engine reads them
+/// (at single precision).
+const CHECKED_FIELDS: [&str; 3] = ["Data.IR", "Data.Delay", "SourcePosition"];
+
+/// Fails, naming the field and the value's index, where a checked field of the SOFA file
+/// `bytes` holds a value that is not finite at single precision; a file that is not HDF5 passes
+/// here (sofar's reader then rejects it).
+fn first_non_finite_value(bytes: &[u8]) -> Result<(), String> {
+    let Ok(parsed) = sofar::hdf::parse_with_children(bytes) else {
+        return Ok(());
+    };
+    for name in CHECKED_FIELDS {
+        let Some(Ok(object)) = parsed.get_child(name) else {
+            continue;
+        };
+        let is_float = object.dt.class_and_version & 0x0F == 1;
+        let values: Box<dyn Iterator<Item = f32>> = match (is_float, object.dt.size) {
+            (true, 8) => Box::new(
+                object
+                    .data
+                    .chunks_exact(8)
+                    .map(|bytes| f64::from_le_bytes(bytes.try_into().expect("8 bytes")) as f32),
+            ),
+            (true, 4) => Box::new(
+                object
+                    .data
+                    .chunks_exact(4)
+                    .map(|bytes| f32::from_le_bytes(bytes.try_into().expect("4 bytes"))),
+            ),
+            _ => continue,
+        };
+        if let Some((index, value)) = values.enumerate().find(|(_, value)| !value.is_finite()) {
+            return Err(format!(
+                "{name} holds {value} at index {index}; its values must be finite"
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// A SOFA file that cannot be used.
 #[derive(Debug, Error)]
 #[error("{}: {message}", path.display())]
@@ -77,29 +117,18 @@ impl MeasuredHead {
         // parser assertions, which panic where debug assertions are on (the dev profile) and
         // return errors otherwise; a panic there is a malformed file too.
         let parsed = std::panic::catch_unwind(|| {
+            // The file's own values are checked before sofar resamples them: resampling can
+            // hide a NaN (it did, in a test) instead of passing it on.
+            first_non_finite_value(&bytes)?;
             OpenOptions::new()
                 .sample_rate(sample_rate as f32)
-                .open_data(bytes)
+                .open_data(&bytes)
+                .map_err(|source| format!("not a usable SOFA HRTF file: {source}"))
         })
         .map_err(|_| error("not a usable SOFA HRTF file: the SOFA parser gave up on it".into()))?;
-        let sofa =
-            parsed.map_err(|source| error(format!("not a usable SOFA HRTF file: {source}")))?;
+        let sofa = parsed.map_err(error)?;
         if sofa.filter_len() == 0 {
             return Err(error("the file holds no impulse responses".into()));
-        }
-        let hrtf = sofa.hrtf();
-        let arrays = [
-            ("Data.IR", &hrtf.data_ir),
-            ("Data.Delay", &hrtf.data_delay),
-            ("SourcePosition", &hrtf.source_position),
-        ];
-        for (name, array) in arrays {
-            if let Some(index) = array.values.iter().position(|value| !value.is_finite()) {
-                return Err(error(format!(
-                    "{name} holds {} at index {index}; its values must be finite",
-                    array.values[index]
-                )));
-            }
         }
         Ok(Self { sofa })
     }

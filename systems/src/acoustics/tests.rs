@@ -848,6 +848,37 @@ fn a_measured_hrtf_puts_the_source_on_its_side() {
     assert!(level_difference_db(&facing).abs() < 1.5);
 }
 
+/// A SOFA file the tests keep (see `test_data/make_sofa_fixtures.py`, which wrote them from
+/// KEMAR's first 8 measurements, cut to 128 taps).
+fn sofa_fixture(name: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("src/acoustics/test_data")
+        .join(name)
+}
+
+#[test]
+fn non_finite_values_in_a_sofa_file_are_errors_naming_the_field() {
+    // The same file without the planted values is read.
+    MeasuredHead::open(&sofa_fixture("kemar-subset.sofa"), 16_000)
+        .unwrap_or_else(|error| panic!("{error}"));
+    let cases = [
+        ("nan-impulse-response.sofa", "Data.IR holds NaN"),
+        ("infinite-delay.sofa", "Data.Delay holds inf"),
+        ("nan-source-position.sofa", "SourcePosition holds NaN"),
+    ];
+    for (name, expected) in cases {
+        let path = sofa_fixture(name);
+        let message = match MeasuredHead::open(&path, 16_000) {
+            Ok(_) => panic!("{name} was read"),
+            Err(error) => error.to_string(),
+        };
+        assert!(
+            message.starts_with(&format!("{}: {expected} at index ", path.display())),
+            "{message}"
+        );
+    }
+}
+
 #[test]
 fn a_file_that_is_not_sofa_is_an_error_naming_it() {
     let directory = std::env::temp_dir().join(format!("vxn-hrtf-{}", std::process::id()));
