@@ -2,8 +2,9 @@
 
 For each scenario this runs `vxn-engine bench SCENARIO --json` (the engine stepping itself with
 its random policy) and then the same scenario's slots through `vxn.VectorEnv` with a numpy
-random policy, for the same warm-up and measured steps, and prints both agent-steps/s and their
-ratio. Build both in release mode first:
+random policy, for the same warm-up and measured steps, and prints both agent-steps/s, their
+ratio, and how much of each step the engine's step sets take (the rest is the time around them:
+the bench loop, or Python and the bindings). Build both in release mode first:
 
     cargo build --release
     pip install ./python
@@ -23,17 +24,34 @@ import numpy as np
 import vxn
 
 
-def engine_figure(engine: pathlib.Path, scenario: pathlib.Path) -> float:
+class Figure:
+    """Agent-steps per second of a run, and milliseconds per step: the whole step and the time
+    inside the engine's step sets (the rest is the time around them)."""
+
+    def __init__(self, agent_steps: int, seconds: float, steps: int, set_seconds: float):
+        self.agent_steps_per_s = agent_steps / seconds
+        self.step_ms = 1e3 * seconds / steps
+        self.sets_ms = 1e3 * set_seconds / steps
+
+    def __str__(self) -> str:
+        return f"{self.agent_steps_per_s:12,.0f} ({self.sets_ms:6.2f} / {self.step_ms:6.2f} ms)"
+
+
+def engine_figure(engine: pathlib.Path, scenario: pathlib.Path) -> Figure:
     output = subprocess.run(
         [str(engine), "bench", str(scenario), "--json"],
         check=True,
         capture_output=True,
         text=True,
     )
-    return json.loads(output.stdout)["agent_steps_per_s"]
+    report = json.loads(output.stdout)
+    seconds = report["agent_steps"] / report["agent_steps_per_s"]
+    steps = report["steps"]
+    set_seconds = steps * sum(report["seconds_per_step_by_set"].values())
+    return Figure(report["agent_steps"], seconds, steps, set_seconds)
 
 
-def python_figure(scenario: pathlib.Path) -> float:
+def python_figure(scenario: pathlib.Path) -> Figure:
     bench = tomllib.loads(scenario.read_text()).get("bench", {})
     steps = bench.get("steps", 100)
     warmup = max(bench.get("warmup_steps", 3), 1)
@@ -44,14 +62,16 @@ def python_figure(scenario: pathlib.Path) -> float:
     for _ in range(warmup - 1):
         env.step(rng.integers(0, vxn.ACTION_COUNT, size=env.num_envs))
     agent_steps = 0
+    sets_before = sum(env._simulator.stage_seconds().values())
     started = time.perf_counter()
     for _ in range(steps):
         active = env._simulator.active()
         env.step(rng.integers(0, vxn.ACTION_COUNT, size=env.num_envs))
         agent_steps += int(active.sum())
     seconds = time.perf_counter() - started
+    set_seconds = sum(env._simulator.stage_seconds().values()) - sets_before
     env.close()
-    return agent_steps / seconds
+    return Figure(agent_steps, seconds, steps, set_seconds)
 
 
 def main():
@@ -64,12 +84,13 @@ def main():
     )
     parser.add_argument("--engine", type=pathlib.Path, default=pathlib.Path("target/release/vxn-engine"))
     arguments = parser.parse_args()
-    print(f"{'scenario':28} {'engine bench':>14} {'python':>14} {'ratio':>7}")
+    print("agent-steps/s (ms per step in the engine's step sets / ms per whole step)")
+    print(f"{'scenario':28} {'engine bench':>29} {'python':>29} {'ratio':>7}")
     for scenario in arguments.scenarios:
         rust = engine_figure(arguments.engine, scenario)
         python = python_figure(scenario)
-        print(f"{str(scenario):28} {rust:14,.0f} {python:14,.0f} {python / rust:7.3f}")
-
+        ratio = python.agent_steps_per_s / rust.agent_steps_per_s
+        print(f"{str(scenario):28} {rust!s:>29} {python!s:>29} {ratio:7.3f}")
 
 if __name__ == "__main__":
     main()

@@ -3,14 +3,16 @@
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex, PoisonError};
 
+use bevy_ecs::query::QueryState;
 use numpy::ndarray::{ArrayView, IxDyn};
 use numpy::{Element, PyArray1, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{IntoPyDict, PyDict, PyString};
 use vxn_agents::OraclePolicy;
 use vxn_components::{
-    Action, EpisodeOutcome, EpisodeSlot, OracleHint, SUB_VIEW_COUNT, Split, Task, stream_seed,
+    Action, EpisodeOutcome, EpisodeSlot, OracleHint, SUB_VIEW_COUNT, Split, StepReward, Task,
+    stream_seed,
 };
 use vxn_engine::episode_sets::{evaluation_episodes, prepare_episodes, training_source};
 use vxn_engine::scenario::{Scenario, ScenarioFile};
@@ -82,25 +84,45 @@ type StepArrays<'py> = (
     Bound<'py, PyArray1<bool>>,
 );
 
-/// What `ended_episodes` returns: the ended slots, their final observations and their metrics.
-type EndedEpisodeArrays<'py> = (
-    Bound<'py, PyArray1<i64>>,
-    Bound<'py, PyDict>,
-    Bound<'py, PyDict>,
-);
+/// The metrics of an ended episode in `infos["final_info"]`, in this order.
+pub const METRICS: [&str; 9] = [
+    "success",
+    "spl",
+    "navigation_error",
+    "oracle_success",
+    "ndtw",
+    "sdtw",
+    "path_length",
+    "steps",
+    "collisions",
+];
 
-/// What the last step did to every slot, in slot order.
-#[derive(Default)]
+/// `metric`'s value for `outcome`, as [`METRICS`] names it (NaN for nDTW and SDTW outside VLN).
+fn metric(metric: &str, outcome: &EpisodeOutcome) -> f64 {
+    let ndtw = outcome.ndtw.map_or(f64::NAN, f64::from);
+    match metric {
+        "success" => flag(outcome.success),
+        "spl" => f64::from(outcome.spl),
+        "navigation_error" => f64::from(outcome.navigation_error),
+        "oracle_success" => flag(outcome.oracle_success),
+        "ndtw" => ndtw,
+        "sdtw" => flag(outcome.success) * ndtw,
+        "path_length" => f64::from(outcome.path_length),
+        "steps" => f64::from(outcome.steps),
+        "collisions" => f64::from(outcome.collisions),
+        _ => unreachable!("METRICS names {metric}"),
+    }
+}
+
+/// What the last step did to every slot, in slot order. The buffers are kept from step to step.
 struct StepResults {
     rewards: Vec<f64>,
     terminated: Vec<bool>,
     truncated: Vec<bool>,
-    /// Slots whose episode ended in the step, increasing.
-    ended: Vec<usize>,
-    /// Their outcomes, in the same order.
-    outcomes: Vec<EpisodeOutcome>,
-    /// Their tasks and targets as the ended episodes had them.
-    final_targets: Option<TargetBuffers>,
+    /// Slots whose episode ended in the step, increasing, with their outcomes.
+    ended: Vec<(usize, EpisodeOutcome)>,
+    /// Their tasks and targets as the ended episodes had them, one row each.
+    final_targets: TargetBuffers,
 }
 
 /// One engine whose actions come from Python: the native half of `vxn.VectorEnv`.
@@ -119,6 +141,14 @@ pub struct Simulator {
     evaluation_episodes: Option<Vec<Arc<PreparedEpisode>>>,
     targets: TargetBuffers,
     results: StepResults,
+    /// Each slot's reward and outcome, and its episode: made once, for a query made every step
+    /// would cost a noticeable share of a fast step.
+    outcome_query: QueryState<(
+        &'static EpisodeSlot,
+        &'static StepReward,
+        &'static EpisodeOutcome,
+    )>,
+    episode_query: QueryState<(&'static EpisodeSlot, &'static ActiveEpisode)>,
     oracle: bool,
     resets: u64,
     closed: bool,
@@ -188,88 +218,93 @@ impl Simulator {
     fn advance(&mut self, py: Python<'_>) -> PyResult<()> {
         let engine = &mut self.engine;
         py.detach(|| engine.step()).map_err(runtime_error)?;
-        let chosen = self
-            .actions
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner)
-            .clone();
+        let chosen = self.actions.lock().unwrap_or_else(PoisonError::into_inner);
         let results = &mut self.results;
-        results.rewards.clear();
-        results.terminated.clear();
-        results.truncated.clear();
+        results.rewards.resize(self.slots, 0.0);
+        results.terminated.resize(self.slots, false);
+        results.truncated.resize(self.slots, false);
         results.ended.clear();
-        results.outcomes.clear();
-        for (slot, (reward, outcome)) in self.engine.slot_outcomes().into_iter().enumerate() {
-            results.rewards.push(f64::from(reward.total));
+        let world = &self.engine.app.world;
+        // Every slot has one entity, so every row is written.
+        for (slot, reward, outcome) in self.outcome_query.iter(world) {
+            let slot = slot.0 as usize;
+            results.rewards[slot] = f64::from(reward.total);
             let stopped = chosen[slot] == Action::STOP;
-            results.terminated.push(outcome.ended && stopped);
-            results.truncated.push(outcome.ended && !stopped);
+            results.terminated[slot] = outcome.ended && stopped;
+            results.truncated[slot] = outcome.ended && !stopped;
             if outcome.ended {
-                results.ended.push(slot);
-                results.outcomes.push(outcome);
+                results.ended.push((slot, outcome.clone()));
             }
         }
-        results.final_targets =
-            (!results.ended.is_empty()).then(|| self.targets.rows(&results.ended));
-        let world = &mut self.engine.app.world;
-        let mut episodes = world.query::<(&EpisodeSlot, &ActiveEpisode)>();
+        drop(chosen);
+        results.ended.sort_unstable_by_key(|(slot, _)| *slot);
+        self.targets.copy_rows(
+            results.ended.iter().map(|(slot, _)| *slot),
+            &mut results.final_targets,
+        );
         let visual = world.get_resource::<VisualObservations>();
         let audio = world.get_resource::<AudioObservations>();
-        for (slot, active) in episodes.iter(world) {
+        for (slot, active) in self.episode_query.iter(world) {
             self.targets.update(slot.0 as usize, active, visual, audio);
         }
         Ok(())
     }
+}
 
-    /// Every observation of every slot as arrays: views of the engine's buffers (and of the
-    /// target rows) or, with `copy`, copies.
-    fn observation_arrays<'py>(
-        this: &Bound<'py, Self>,
-        copy_values: bool,
-    ) -> PyResult<Bound<'py, PyDict>> {
-        let py = this.py();
-        let simulator = this.borrow();
-        let owner = this.as_any();
-        let slots = simulator.slots;
-        let observations = PyDict::new(py);
-        macro_rules! put {
-            ($name:expr, $values:expr, $row_shape:expr) => {{
-                let shape = rows_of(slots, &$row_shape);
-                let array = if copy_values {
-                    copy(py, $values, shape)?
-                } else {
-                    // SAFETY: the engine's buffers and the target rows are allocated once, for
-                    // the simulator's slots, and never resized or freed while it lives (`close`
-                    // keeps them); `owner` is the simulator.
-                    unsafe { view(owner, $values, shape)? }
-                };
-                observations.set_item($name, array)?;
-            }};
-        }
-        let buffers = simulator.engine.observation_buffers();
-        let shapes = simulator.shapes;
-        if let (Some(rgb), Some(shape)) = (buffers.rgb, shapes.rgb_shape()) {
-            put!("rgb", rgb, shape);
-        }
-        if let (Some(depth), Some(shape)) = (buffers.depth, shapes.depth_shape()) {
-            put!("depth", depth, shape);
-        }
-        if let (Some(audio), Some(shape)) = (buffers.audio, shapes.audio_shape()) {
-            put!("audio", audio, shape);
-        }
-        let targets = &simulator.targets;
-        put!("task", &targets.tasks, []);
-        if let Some(shape) = shapes.goal_image_shape() {
-            put!("goal_image", &targets.goal_images, shape);
-        }
-        if let Some(shape) = shapes.audio_shape() {
-            put!("goal_sound", &targets.goal_sounds, shape);
-        }
-        put!("object_category", &targets.object_categories, []);
-        put!("instruction", &targets.instructions, [INSTRUCTION_TOKENS]);
-        put!("instruction_length", &targets.instruction_lengths, []);
-        Ok(observations)
+/// The sensor rows of some slots, one after the other: the engine's buffers of every slot, or
+/// the final observations of the ended ones.
+struct SensorRows<'a> {
+    rgb: Option<&'a [u8]>,
+    depth: Option<&'a [f32]>,
+    audio: Option<&'a [f32]>,
+}
+
+/// The observations of `rows` slots (`sensors` and `targets`, which hold those rows) as arrays,
+/// in the order of `Simulator.observation_layout`: views kept alive by `owner` or, without one,
+/// copies.
+///
+/// # Safety
+/// With an owner, the values must stay allocated, at the same address, for as long as it lives.
+unsafe fn observation_arrays<'py>(
+    py: Python<'py>,
+    owner: Option<&Bound<'py, PyAny>>,
+    rows: usize,
+    sensors: SensorRows<'_>,
+    targets: &TargetBuffers,
+    shapes: SensorShapes,
+) -> PyResult<Vec<(&'static str, Bound<'py, PyAny>)>> {
+    let mut arrays = Vec::new();
+    macro_rules! put {
+        ($name:expr, $values:expr, $row_shape:expr) => {{
+            let shape = rows_of(rows, &$row_shape);
+            let array = match owner {
+                // SAFETY: the caller guarantees that the values outlive `owner`.
+                Some(owner) => unsafe { view(owner, $values, shape)? },
+                None => copy(py, $values, shape)?,
+            };
+            arrays.push(($name, array.into_any()));
+        }};
     }
+    if let (Some(rgb), Some(shape)) = (sensors.rgb, shapes.rgb_shape()) {
+        put!("rgb", rgb, shape);
+    }
+    if let (Some(depth), Some(shape)) = (sensors.depth, shapes.depth_shape()) {
+        put!("depth", depth, shape);
+    }
+    if let (Some(audio), Some(shape)) = (sensors.audio, shapes.audio_shape()) {
+        put!("audio", audio, shape);
+    }
+    put!("task", &targets.tasks, []);
+    if let Some(shape) = shapes.goal_image_shape() {
+        put!("goal_image", &targets.goal_images, shape);
+    }
+    if let Some(shape) = shapes.audio_shape() {
+        put!("goal_sound", &targets.goal_sounds, shape);
+    }
+    put!("object_category", &targets.object_categories, []);
+    put!("instruction", &targets.instructions, [INSTRUCTION_TOKENS]);
+    put!("instruction_length", &targets.instruction_lengths, []);
+    Ok(arrays)
 }
 
 #[pymethods]
@@ -324,7 +359,7 @@ impl Simulator {
             actions: actions.clone(),
             needs_oracle_hints: oracle,
         };
-        let (engine, evaluation) = py
+        let (mut engine, evaluation) = py
             .detach(|| -> anyhow::Result<_> {
                 let world = WorldData::build(&scenario)?;
                 let (source, evaluation) = match split {
@@ -353,6 +388,8 @@ impl Simulator {
                 Ok((engine, evaluation))
             })
             .map_err(|error| value_error(format!("{error:#}")))?;
+        let outcome_query = engine.app.world.query();
+        let episode_query = engine.app.world.query();
         let shapes = SensorShapes::of(&scenario);
         let image_len = shapes
             .goal_image_shape()
@@ -368,7 +405,15 @@ impl Simulator {
             shapes,
             evaluation_episodes: evaluation,
             targets: TargetBuffers::new(slots as usize, image_len, sound_len),
-            results: StepResults::default(),
+            results: StepResults {
+                rewards: Vec::new(),
+                terminated: Vec::new(),
+                truncated: Vec::new(),
+                ended: Vec::new(),
+                final_targets: TargetBuffers::new(0, image_len, sound_len),
+            },
+            outcome_query,
+            episode_query,
             oracle,
             resets: 0,
             closed: false,
@@ -485,99 +530,100 @@ impl Simulator {
     /// valid); `copy=True` gives arrays of their own instead.
     #[pyo3(signature = (copy=false))]
     fn observations<'py>(this: &Bound<'py, Self>, copy: bool) -> PyResult<Bound<'py, PyDict>> {
-        this.borrow().check_open()?;
-        Self::observation_arrays(this, copy)
+        let simulator = this.borrow();
+        simulator.check_open()?;
+        let buffers = simulator.engine.observation_buffers();
+        let sensors = SensorRows {
+            rgb: buffers.rgb,
+            depth: buffers.depth,
+            audio: buffers.audio,
+        };
+        let owner = (!copy).then(|| this.as_any());
+        // SAFETY: the engine's buffers and the target rows are allocated once, for the
+        // simulator's slots, and never resized or freed while it lives (`close` keeps them);
+        // `owner` is the simulator.
+        let arrays = unsafe {
+            observation_arrays(
+                this.py(),
+                owner,
+                simulator.slots,
+                sensors,
+                &simulator.targets,
+                simulator.shapes,
+            )?
+        };
+        arrays.into_py_dict(this.py())
     }
 
-    /// The slots whose episodes ended in the last step, with their final observations (at the
-    /// pose each episode ended at, with its task and target) and metrics, all copies:
-    /// `(slots, observations, metrics)`.
-    fn ended_episodes<'py>(&self, py: Python<'py>) -> PyResult<EndedEpisodeArrays<'py>> {
+    /// The infos of the last `reset` or `step`, laid out as gymnasium's vector environments
+    /// lay them out in same-step autoreset: `active` (whether each slot runs an episode), and
+    /// where episodes ended, `final_obs` (an object array holding each ended slot's last
+    /// observation as a dict, at the pose its episode ended at with its task and target, `None`
+    /// elsewhere) and `final_info` (each of `METRICS` per slot, 0 elsewhere), each with its
+    /// `_name` mask. The final observations are arrays of their own.
+    fn infos<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         self.check_open()?;
-        let results = &self.results;
-        let ended: Vec<i64> = results.ended.iter().map(|&slot| slot as i64).collect();
-        let count = ended.len();
-        let observations = PyDict::new(py);
-        // The engine's rows are the same ended slots, in the same increasing order (a scenario
-        // without sensors has none).
-        let finals = self.engine.final_observations();
-        let shapes = self.shapes;
-        if let (Some(rgb), Some(shape)) = (finals.rgb, shapes.rgb_shape()) {
-            observations.set_item("rgb", copy(py, rgb, rows_of(count, &shape))?)?;
-        }
-        if let (Some(depth), Some(shape)) = (finals.depth, shapes.depth_shape()) {
-            observations.set_item("depth", copy(py, depth, rows_of(count, &shape))?)?;
-        }
-        if let (Some(audio), Some(shape)) = (finals.audio, shapes.audio_shape()) {
-            observations.set_item("audio", copy(py, audio, rows_of(count, &shape))?)?;
-        }
-        if let Some(targets) = &results.final_targets {
-            observations.set_item("task", copy(py, &targets.tasks, vec![count])?)?;
-            if let Some(shape) = shapes.goal_image_shape() {
-                observations.set_item(
-                    "goal_image",
-                    copy(py, &targets.goal_images, rows_of(count, &shape))?,
-                )?;
+        let infos = PyDict::new(py);
+        let ended = &self.results.ended;
+        if !ended.is_empty() {
+            let mut mask = vec![false; self.slots];
+            for &(slot, _) in ended {
+                mask[slot] = true;
             }
-            if let Some(shape) = shapes.audio_shape() {
-                observations.set_item(
-                    "goal_sound",
-                    copy(py, &targets.goal_sounds, rows_of(count, &shape))?,
-                )?;
+            let mask = PyArray1::from_vec(py, mask);
+            let mut final_observations: Vec<Py<PyAny>> =
+                (0..self.slots).map(|_| py.None()).collect();
+            let finals = self.engine.final_observations();
+            let sensors = SensorRows {
+                rgb: finals.rgb,
+                depth: finals.depth,
+                audio: finals.audio,
+            };
+            // SAFETY: without an owner the arrays are copies.
+            let columns = unsafe {
+                observation_arrays(
+                    py,
+                    None,
+                    ended.len(),
+                    sensors,
+                    &self.results.final_targets,
+                    self.shapes,
+                )?
+            };
+            let columns: Vec<_> = columns
+                .into_iter()
+                .map(|(name, column)| (PyString::intern(py, name), column))
+                .collect();
+            for (row, &(slot, _)) in ended.iter().enumerate() {
+                let observation = PyDict::new(py);
+                for (name, column) in &columns {
+                    observation.set_item(name, column.get_item(row)?)?;
+                }
+                final_observations[slot] = observation.into_any().unbind();
             }
-            observations.set_item(
-                "object_category",
-                copy(py, &targets.object_categories, vec![count])?,
-            )?;
-            observations.set_item(
-                "instruction",
-                copy(py, &targets.instructions, vec![count, INSTRUCTION_TOKENS])?,
-            )?;
-            observations.set_item(
-                "instruction_length",
-                copy(py, &targets.instruction_lengths, vec![count])?,
-            )?;
+            infos.set_item("final_obs", PyArray1::from_vec(py, final_observations))?;
+            infos.set_item("_final_obs", &mask)?;
+            let final_info = PyDict::new(py);
+            for name in METRICS {
+                let mut values = vec![0.0; self.slots];
+                for (slot, outcome) in ended {
+                    values[*slot] = metric(name, outcome);
+                }
+                final_info.set_item(name, PyArray1::from_vec(py, values))?;
+                final_info.set_item(format!("_{name}"), &mask)?;
+            }
+            infos.set_item("final_info", final_info)?;
+            infos.set_item("_final_info", mask)?;
         }
-        let metrics = PyDict::new(py);
-        let outcomes = &results.outcomes;
-        let column = |value: fn(&EpisodeOutcome) -> f64| -> Vec<f64> {
-            outcomes.iter().map(value).collect()
-        };
-        let ndtw = |outcome: &EpisodeOutcome| outcome.ndtw.map_or(f64::NAN, f64::from);
-        let columns: [(&str, Vec<f64>); 9] = [
-            ("success", column(|outcome| flag(outcome.success))),
-            ("spl", column(|outcome| f64::from(outcome.spl))),
-            (
-                "navigation_error",
-                column(|outcome| f64::from(outcome.navigation_error)),
-            ),
-            (
-                "oracle_success",
-                column(|outcome| flag(outcome.oracle_success)),
-            ),
-            ("ndtw", column(ndtw)),
-            (
-                "sdtw",
-                column(|outcome| {
-                    outcome
-                        .ndtw
-                        .map_or(f64::NAN, |ndtw| flag(outcome.success) * f64::from(ndtw))
-                }),
-            ),
-            (
-                "path_length",
-                column(|outcome| f64::from(outcome.path_length)),
-            ),
-            ("steps", column(|outcome| f64::from(outcome.steps))),
-            (
-                "collisions",
-                column(|outcome| f64::from(outcome.collisions)),
-            ),
-        ];
-        for (name, values) in columns {
-            metrics.set_item(name, PyArray1::from_vec(py, values))?;
-        }
-        Ok((PyArray1::from_vec(py, ended), observations, metrics))
+        infos.set_item("active", self.active(py)?)?;
+        Ok(infos)
+    }
+
+    /// Seconds the engine spent in each of its step sets (`{"reset": …, "observe": …}`), summed
+    /// over every step since the simulator was made: where a step's time goes, beside the time
+    /// Python spends around it.
+    fn stage_seconds<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        self.engine.set_timings().into_py_dict(py)
     }
 
     /// Whether each slot runs an episode: always true on the training stream; slots of a

@@ -101,10 +101,17 @@ impl TargetBuffers {
         self.written_for.fill(None);
     }
 
-    /// The rows of `slots`, in that order, as a buffer of their own.
-    pub fn rows(&self, slots: &[usize]) -> TargetBuffers {
-        let mut rows = TargetBuffers::new(slots.len(), self.image_len, self.sound_len);
-        for (row, &slot) in slots.iter().enumerate() {
+    /// Copies the rows of `slots`, in that order, into `rows` (resized to hold them).
+    pub fn copy_rows(&self, slots: impl ExactSizeIterator<Item = usize>, rows: &mut TargetBuffers) {
+        let count = slots.len();
+        rows.tasks.resize(count, 0);
+        rows.object_categories.resize(count, NO_CATEGORY);
+        rows.instructions.resize(count * INSTRUCTION_TOKENS, 0);
+        rows.instruction_lengths.resize(count, 0);
+        rows.goal_images.resize(count * self.image_len, 0);
+        rows.goal_sounds.resize(count * self.sound_len, 0.0);
+        rows.written_for.resize(count, None);
+        for (row, slot) in slots.enumerate() {
             rows.tasks[row] = self.tasks[slot];
             rows.object_categories[row] = self.object_categories[slot];
             rows.instruction_lengths[row] = self.instruction_lengths[slot];
@@ -116,7 +123,6 @@ impl TargetBuffers {
             rows.goal_sounds[row * self.sound_len..][..self.sound_len]
                 .copy_from_slice(&self.goal_sounds[slot * self.sound_len..][..self.sound_len]);
         }
-        rows
     }
 }
 

@@ -55,17 +55,7 @@ __all__ = [
 ]
 
 #: The metrics of an ended episode, in ``infos["final_info"]``.
-METRICS = (
-    "success",
-    "spl",
-    "navigation_error",
-    "oracle_success",
-    "ndtw",
-    "sdtw",
-    "path_length",
-    "steps",
-    "collisions",
-)
+METRICS: tuple[str, ...] = tuple(_native.METRICS)
 
 
 def _single_observation_space(layout: dict, depth_max: float):
@@ -158,6 +148,9 @@ class VectorEnv(_VectorEnvBase):
             oracle=oracle,
         )
         self._copy = copy
+        # Views of the engine's buffers, made at the first reset (which allocates them): they
+        # never change, for the engine writes every step into the same buffers.
+        self._views = None
         self.num_envs = self._simulator.num_envs
         self.render_mode = "rgb_array"
         self._layout = self._simulator.observation_layout()
@@ -184,7 +177,7 @@ class VectorEnv(_VectorEnvBase):
         With ``seed`` the episode streams restart from it, so equal seeds give equal episodes.
         """
         self._simulator.reset(seed)
-        return self._simulator.observations(self._copy), self._infos(ended=False)
+        return self._observations(), self._simulator.infos()
 
     def step(self, actions):
         """Takes one action per env (``[num_envs]`` integers, 0..11 a heading, 12 STOP).
@@ -205,34 +198,14 @@ class VectorEnv(_VectorEnvBase):
         rewards, terminated, truncated = self._simulator.step(
             np.ascontiguousarray(actions, dtype=np.int64)
         )
-        observations = self._simulator.observations(self._copy)
-        return observations, rewards, terminated, truncated, self._infos(ended=True)
+        return self._observations(), rewards, terminated, truncated, self._simulator.infos()
 
-    def _infos(self, ended: bool) -> dict:
-        infos: dict[str, Any] = {}
-        if ended:
-            slots, finals, metrics = self._simulator.ended_episodes()
-            if len(slots):
-                mask = np.zeros(self.num_envs, dtype=bool)
-                mask[slots] = True
-                # One dict per ended env, built in bulk: iterating an array yields its rows.
-                names = list(finals)
-                rows = np.empty(len(slots), dtype=object)
-                rows[:] = [dict(zip(names, values)) for values in zip(*finals.values())]
-                final_obs = np.full(self.num_envs, None, dtype=object)
-                final_obs[slots] = rows
-                final_info: dict[str, Any] = {}
-                for name in METRICS:
-                    values = np.zeros(self.num_envs, dtype=np.float64)
-                    values[slots] = metrics[name]
-                    final_info[name] = values
-                    final_info[f"_{name}"] = mask
-                infos["final_obs"] = final_obs
-                infos["_final_obs"] = mask
-                infos["final_info"] = final_info
-                infos["_final_info"] = mask
-        infos["active"] = self._simulator.active()
-        return infos
+    def _observations(self) -> dict:
+        if self._copy:
+            return self._simulator.observations(copy=True)
+        if self._views is None:
+            self._views = self._simulator.observations()
+        return dict(self._views)
 
     def oracle_actions(self) -> np.ndarray:
         """The oracle's next action per env (``[num_envs]``), for imitation learning; needs
