@@ -1,6 +1,7 @@
-//! Criterion benchmark of the CPU ray caster alone: full panoramas (12 sub-views of 64² RGB-D,
-//! one shared ray per pixel) of 64 agents standing at seeded free spots of one generated house.
-//! Throughput is in rays, so criterion reports rays per second.
+//! Criterion benchmark of the CPU ray caster alone: full panoramas (12 sub-views of 64² and of
+//! 32² RGB-D, one shared ray per pixel) of 64 agents standing at seeded free spots of one
+//! generated house. Throughput is in rays, so criterion reports rays per second, and the two
+//! resolutions show whether small sub-views cost more per ray.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glam::{Vec2, Vec3};
@@ -50,20 +51,26 @@ fn ray_caster(criterion: &mut Criterion) {
     );
     let raycasters = [SceneRaycaster::new(&scene)];
     let cameras = cameras(&scene, AGENTS, 2);
-    let config = RenderConfig::default();
-    let mut buffers = PanoramaBuffers::new();
-    let rays = render_panoramas(&raycasters, &cameras, &config, 0, &mut buffers).rays_cast;
     let mut group = criterion.benchmark_group("ray_caster");
-    group.throughput(Throughput::Elements(rays));
-    group.bench_function(
-        format!(
-            "panoramas_{AGENTS}_agents_64px_{}_triangles",
-            raycasters[0].triangle_count()
-        ),
-        |bencher| {
-            bencher.iter(|| render_panoramas(&raycasters, &cameras, &config, 0, &mut buffers))
-        },
-    );
+    for resolution in [64, 32] {
+        let config = RenderConfig {
+            rgb_resolution: resolution,
+            depth_resolution: resolution,
+            ..RenderConfig::default()
+        };
+        let mut buffers = PanoramaBuffers::new();
+        let rays = render_panoramas(&raycasters, &cameras, &config, 0, &mut buffers).rays_cast;
+        group.throughput(Throughput::Elements(rays));
+        group.bench_function(
+            format!(
+                "panoramas_{AGENTS}_agents_{resolution}px_{}_triangles",
+                raycasters[0].triangle_count()
+            ),
+            |bencher| {
+                bencher.iter(|| render_panoramas(&raycasters, &cameras, &config, 0, &mut buffers))
+            },
+        );
+    }
     group.finish();
     criterion.bench_function("scene_raycaster_build", |bencher| {
         bencher.iter(|| SceneRaycaster::new(&scene))
