@@ -1,11 +1,12 @@
 //! End-to-end checks of evaluation: the oracle solves every task (tasks, distances and locomotion
-//! agree), a random policy does not, runs are reproducible, and episode files round-trip.
+//! agree), a random policy does not, runs are reproducible, episode files round-trip, and
+//! `evaluate` tabulates several agents on the same episodes.
 
 mod support;
 
 use vxn_agents::PolicyKind;
 use vxn_components::{EpisodeGoal, Split, Task};
-use vxn_engine::commands::{RunReport, evaluate};
+use vxn_engine::commands::{RunReport, evaluate, evaluate_agents};
 use vxn_engine::dataset::{episode_file_path, read_episode_file, write_episode_file};
 use vxn_engine::episode_sets::{episode_file, sample_episode_set, scene_names};
 use vxn_engine::policy_choice::PolicyChoice;
@@ -147,4 +148,198 @@ fn an_episode_file_with_an_unreachable_goal_is_rejected_by_name() {
         error.contains(&format!("episode {}", episodes[1].id)),
         "{error}"
     );
+}
+
+/// Writes the small scenario and an evaluation spec of it (with `agents`, TOML `[[agents]]`
+/// tables) into `directory`; gives the spec's path.
+fn write_evaluation_spec(directory: &std::path::Path, agents: &str) -> std::path::PathBuf {
+    let scenario = directory.join("small.toml");
+    std::fs::write(&scenario, support::small_scenario_text(6)).unwrap();
+    let spec = directory.join("spec.toml");
+    let text = format!(
+        "scenario = {:?}\ntasks = [\"image_goal\", \"vln\"]\n{agents}",
+        scenario.to_str().unwrap()
+    );
+    std::fs::write(&spec, text).unwrap();
+    spec
+}
+
+#[test]
+fn evaluate_tabulates_each_agent_as_its_own_run_measures_it() {
+    let directory = tempfile::tempdir().unwrap();
+    let spec = write_evaluation_spec(
+        directory.path(),
+        r#"
+[[agents]]
+name = "Random"
+policy = "random"
+
+[[agents]]
+name = "Oracle, shortest paths"
+policy = "oracle"
+"#,
+    );
+    let output = directory.path().join("table");
+    let report = evaluate_agents(&spec, Some(output.clone())).unwrap();
+
+    // Each agent's row holds what a plain run of its policy on the scenario measures.
+    let mut scenario = support::small_scenario(6);
+    scenario.run.tasks = vec![Task::ImageGoal, Task::Vln];
+    let mut alone = Vec::new();
+    for kind in [PolicyKind::Random, PolicyKind::Oracle] {
+        scenario.run.policy = PolicyChoice::Builtin(kind);
+        let run = tempfile::tempdir().unwrap();
+        alone.push(evaluate(&scenario, run.path()).unwrap());
+    }
+    assert_eq!(report.agents.len(), 2);
+    for (agent, alone) in report.agents.iter().zip(&alone) {
+        assert_eq!(agent.results, alone.results, "{}", agent.name);
+        assert_eq!(report.episodes_digest, alone.episodes_digest);
+        assert_eq!(
+            agent.parameters, None,
+            "built-in policies have no parameters"
+        );
+    }
+    assert!(
+        report.agents[1]
+            .results
+            .iter()
+            .all(|result| result.success_rate >= 0.95)
+    );
+
+    // One Markdown table per task evaluated, a row per agent.
+    let markdown = std::fs::read_to_string(output.join("table.md")).unwrap();
+    assert!(markdown.contains("## image_goal") && markdown.contains("## vln"));
+    assert!(!markdown.contains("## audio_goal"), "{markdown}");
+    assert!(
+        markdown.contains("val_unseen nDTW"),
+        "VLN has path fidelity: {markdown}"
+    );
+    assert_eq!(
+        markdown.matches("| Oracle, shortest paths | - |").count(),
+        2
+    );
+
+    // The CSV has a row per agent and task whose values are the report's, rounded.
+    let csv = std::fs::read_to_string(output.join("table.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(
+        header[..5],
+        ["agent", "policy", "parameters", "task", "val_seen_SR"]
+    );
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!(rows.len(), 4, "{csv}");
+    let oracle_vln = rows
+        .iter()
+        .find(|row| row.starts_with("\"Oracle, shortest paths\",oracle,,vln,"))
+        .expect("the quoted name");
+    let unseen_sr = header
+        .iter()
+        .position(|name| *name == "val_unseen_SR")
+        .unwrap();
+    // The quoted name holds one comma of its own.
+    let value: f64 = oracle_vln
+        .split(',')
+        .nth(unseen_sr + 1)
+        .unwrap()
+        .parse()
+        .unwrap();
+    let expected = report.agents[1]
+        .results
+        .iter()
+        .find(|result| result.task == Task::Vln && result.split == Split::ValUnseen)
+        .unwrap()
+        .success_rate;
+    assert!(
+        (value - 100.0 * expected).abs() <= 0.05,
+        "{value} against {expected}"
+    );
+
+    // A bar panel per split, and the report with every number.
+    let picture = image::open(output.join("table.png")).unwrap();
+    assert_eq!((picture.width(), picture.height()), (1280, 420));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(output.join("report.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["agents"][1]["results"].as_array().unwrap().len(), 4);
+    assert!(
+        output
+            .join("agents/01-Oracle__shortest_paths/report.json")
+            .exists()
+    );
+}
+
+#[test]
+fn an_agent_whose_scenario_gives_other_episodes_stops_the_evaluation() {
+    let directory = tempfile::tempdir().unwrap();
+    let other = directory.path().join("other-seed.toml");
+    std::fs::write(
+        &other,
+        support::small_scenario_text(6).replace("seed = 3", "seed = 4"),
+    )
+    .unwrap();
+    let spec = write_evaluation_spec(
+        directory.path(),
+        &format!(
+            "[[agents]]\nname = \"A\"\npolicy = \"oracle\"\n\n[[agents]]\nname = \"B\"\n\
+             policy = \"oracle\"\nscenario = {:?}\n",
+            other.to_str().unwrap()
+        ),
+    );
+    let output = directory.path().join("table");
+    let message = format!(
+        "{:#}",
+        evaluate_agents(&spec, Some(output.clone())).unwrap_err()
+    );
+    assert!(
+        message.contains("the agent \"B\" ran other episodes than \"A\""),
+        "{message}"
+    );
+    assert!(!output.join("table.md").exists());
+}
+
+#[test]
+fn a_bad_evaluation_spec_fails_naming_the_file_the_line_and_the_key() {
+    let directory = tempfile::tempdir().unwrap();
+    let cases = [
+        (
+            "[[agents]]\nname = \"A\"\npolicy = \"oracle\"\ncolour = \"red\"\n",
+            "agents[0].colour",
+            "expected one of `name`, `policy`, `scenario`",
+        ),
+        (
+            "[[agents]]\nname = \"A\"\npolicy = \"oracle\"\n[[agents]]\nname = \"A\"\npolicy = \"random\"\n",
+            "agents",
+            "distinct, non-empty names",
+        ),
+        (
+            "[[agents]]\nname = \"A\"\npolicy = \"greedy\"\n",
+            "agents[0].policy",
+            "checkpoint:PATH",
+        ),
+    ];
+    for (agents, key, expected) in cases {
+        let spec = write_evaluation_spec(directory.path(), agents);
+        let output = directory.path().join("out");
+        let result = support::vxn_engine(
+            &[
+                "evaluate".as_ref(),
+                spec.as_os_str(),
+                "--output".as_ref(),
+                output.as_os_str(),
+            ],
+            "2",
+        );
+        let stderr = String::from_utf8_lossy(&result.stderr);
+        assert_eq!(result.status.code(), Some(1), "{stderr}");
+        assert!(
+            stderr.contains("spec.toml")
+                && stderr.contains("line ")
+                && stderr.contains(key)
+                && stderr.contains(expected),
+            "expected spec.toml, a line, {key} and {expected:?} in: {stderr}"
+        );
+        assert!(!output.exists(), "nothing is written");
+    }
 }

@@ -15,7 +15,18 @@ use vxn_engine::simulation::{Engine, EngineBuilder};
 // Every test binary includes this module; not all of them use this scenario.
 #[allow(dead_code)]
 pub fn small_scenario(episodes_per_task: u32) -> Scenario {
-    let text = format!(
+    Scenario::parse(
+        &small_scenario_text(episodes_per_task),
+        Path::new("test-small.toml"),
+    )
+    .expect("the test scenario is valid")
+}
+
+/// The TOML of [`small_scenario`], for tests that give the engine a file.
+// Every test binary includes this module; not all of them use this scenario.
+#[allow(dead_code)]
+pub fn small_scenario_text(episodes_per_task: u32) -> String {
+    format!(
         r#"
 name = "test-small"
 seed = 3
@@ -29,8 +40,7 @@ parallel_episodes = 32
 episodes_per_task = {episodes_per_task}
 maps_per_task = 1
 "#
-    );
-    Scenario::parse(&text, Path::new("test-small.toml")).expect("the test scenario is valid")
+    )
 }
 
 /// An engine of `slots` slots on `scenario`'s training stream of `tasks`, random policy, ready

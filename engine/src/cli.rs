@@ -1,5 +1,5 @@
-//! The command-line interface: `run`, `train`, `bench`, `render`, `audio`, `agent info` and
-//! `dataset generate`.
+//! The command-line interface: `run`, `evaluate`, `train`, `bench`, `render`, `audio`,
+//! `agent info` and `dataset generate`.
 
 use std::path::PathBuf;
 
@@ -58,6 +58,17 @@ enum Action {
         /// untrained `vienna:PRESET` / `seq2seq:PRESET`.
         #[arg(long)]
         policy: Option<PolicyChoice>,
+    },
+    /// Evaluate several agents (the spec's `[[agents]]`: built-in policies and checkpoints) on
+    /// the same episodes of the spec's scenario; writes table.md, table.csv and table.png shaped
+    /// like the paper's Table 3, report.json, and each agent's run under agents/.
+    Evaluate {
+        /// The evaluation spec TOML file: `scenario`, optional `tasks`, `splits` and `output`,
+        /// and `[[agents]]` each with a `name`, a `policy` and optionally its own `scenario`.
+        spec: PathBuf,
+        /// Output directory (default: the spec's `output`, else runs/ and the spec's name).
+        #[arg(long)]
+        output: Option<PathBuf>,
     },
     /// Train the scenario's `[train]` model (MDPPO or imitation of the oracle) on its training
     /// stream; writes checkpoints/, metrics.jsonl and curves.png into the output directory.
@@ -177,6 +188,7 @@ impl Command {
                     policy,
                 },
             ),
+            Action::Evaluate { spec, output } => commands::evaluate_agents(&spec, output).map(drop),
             Action::Train {
                 scenario,
                 output,

@@ -1,4 +1,5 @@
-//! Learning curves: a grid of panels, each a line chart of named series, drawn into one PNG file.
+//! Charts drawn into one PNG file as a grid of panels: learning curves (each panel a line chart
+//! of named series) and grouped bar charts (each panel a value per group for every series).
 //!
 //! Text is rendered with DejaVu Sans compiled into the binary (`engine/assets/DejaVuSans.ttf`,
 //! licence in `engine/assets/DejaVuSans-LICENSE.txt`), so drawing needs neither system fonts nor
@@ -117,6 +118,50 @@ fn series_colour(index: usize) -> RGBColor {
 /// drawn as a dot, an empty series only in the legend, and a panel whose values all coincide
 /// (or that has none) gets padded axes.
 pub fn draw_panels(panels: &[Panel], columns: usize, path: &Path) -> Result<(), CurvesError> {
+    draw_grid(panels, columns, path, draw_panel)
+}
+
+/// One chart of grouped bars: for each group (a task, say) one bar per series (an agent), side
+/// by side in the series' colours.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BarPanel {
+    /// The caption above the chart.
+    pub title: String,
+    /// The description of the vertical axis.
+    pub y_label: String,
+    /// The groups' names along the horizontal axis.
+    pub groups: Vec<String>,
+    /// The bars; the series at index `i` has the same colour in every panel.
+    pub series: Vec<BarSeries>,
+}
+
+/// One named set of bars: a value per group of its panel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BarSeries {
+    /// The name shown in the panel's legend.
+    pub name: String,
+    /// One value per group; a group without a value (missing, or not drawable) has no bar.
+    pub values: Vec<f64>,
+}
+
+/// Draws bar `panels` in a grid of `columns` columns and writes the PNG to `path` atomically,
+/// as [`draw_panels`] draws line panels. The vertical axis starts at zero.
+pub fn draw_bar_panels(
+    panels: &[BarPanel],
+    columns: usize,
+    path: &Path,
+) -> Result<(), CurvesError> {
+    draw_grid(panels, columns, path, draw_bar_panel)
+}
+
+/// Draws `panels` with `draw`, each [`PANEL_WIDTH`] by [`PANEL_HEIGHT`] pixels in a grid of
+/// `columns` columns, and writes the PNG to `path`.
+fn draw_grid<P>(
+    panels: &[P],
+    columns: usize,
+    path: &Path,
+    draw: fn(&P, &DrawingArea<BitMapBackend<'_>, Shift>) -> DrawResult,
+) -> Result<(), CurvesError> {
     if panels.is_empty() {
         return Err(CurvesError::NoPanels {
             path: path.to_path_buf(),
@@ -137,7 +182,7 @@ pub fn draw_panels(panels: &[Panel], columns: usize, path: &Path) -> Result<(), 
         });
     }
     let mut image = RgbImage::new(width, height);
-    render(panels, rows, columns, (width, height), &mut image).map_err(|source| {
+    render(panels, draw, rows, columns, (width, height), &mut image).map_err(|source| {
         CurvesError::Draw {
             path: path.to_path_buf(),
             source,
@@ -164,9 +209,10 @@ fn register_built_in_font() -> bool {
 /// Any error of the plotting library, boxed so that its generic types stay out of the API.
 type DrawResult = Result<(), Box<dyn std::error::Error + Send + Sync>>;
 
-/// Renders the grid into `pixels`, an RGB buffer of `size`.
-fn render(
-    panels: &[Panel],
+/// Renders the grid into `pixels`, an RGB buffer of `size`, each panel with `draw`.
+fn render<P>(
+    panels: &[P],
+    draw: fn(&P, &DrawingArea<BitMapBackend<'_>, Shift>) -> DrawResult,
     rows: usize,
     columns: usize,
     size: (u32, u32),
@@ -176,7 +222,7 @@ fn render(
     let root = backend.into_drawing_area();
     root.fill(&WHITE)?;
     for (panel, area) in panels.iter().zip(root.split_evenly((rows, columns))) {
-        draw_panel(panel, &area)?;
+        draw(panel, &area)?;
     }
     root.present()?;
     Ok(())
@@ -230,6 +276,75 @@ fn draw_panel(panel: &Panel, area: &DrawingArea<BitMapBackend<'_>, Shift>) -> Dr
         chart
             .configure_series_labels()
             .position(legend_corner)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font((FONT_FAMILY, 13))
+            .draw()?;
+    }
+    Ok(())
+}
+
+/// Draws one bar panel into `area`: group `i` is centred at `i` on the horizontal axis, where
+/// its name is the tick label, and its bars share 80 % of the unit width.
+fn draw_bar_panel(panel: &BarPanel, area: &DrawingArea<BitMapBackend<'_>, Shift>) -> DrawResult {
+    let groups = panel.groups.len().max(1);
+    let drawable = |value: f64| value.is_finite() && value.abs() <= LARGEST_MAGNITUDE;
+    let values = panel.series.iter().flat_map(|series| series.values.iter());
+    let highest = values
+        .copied()
+        .filter(|value| drawable(*value))
+        .fold(0.0, f64::max);
+    // Room above the highest bar for the legend.
+    let y_range = 0.0..if highest > 0.0 { 1.3 * highest } else { 1.0 };
+    let x_range = -0.5..groups as f64 - 0.5;
+    let mut chart = ChartBuilder::on(area)
+        .caption(&panel.title, (FONT_FAMILY, 20))
+        .margin(12)
+        .x_label_area_size(44)
+        .y_label_area_size(68)
+        .build_cartesian_2d(x_range, y_range)?;
+    let group_name = |x: &f64| {
+        let index = x.round();
+        let at_centre = (x - index).abs() < 1e-6 && index >= 0.0;
+        at_centre
+            .then(|| panel.groups.get(index as usize).cloned())
+            .flatten()
+            .unwrap_or_default()
+    };
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .x_labels(groups)
+        .y_desc(&panel.y_label)
+        .label_style((FONT_FAMILY, 13))
+        .axis_desc_style((FONT_FAMILY, 15))
+        .x_label_formatter(&group_name)
+        .y_label_formatter(&tick_label)
+        .draw()?;
+    let width = 0.8 / panel.series.len().max(1) as f64;
+    for (index, series) in panel.series.iter().enumerate() {
+        let colour = series_colour(index);
+        let left_of = |group: usize| group as f64 - 0.4 + index as f64 * width;
+        let bars = series
+            .values
+            .iter()
+            .enumerate()
+            .filter(|(_, value)| drawable(**value))
+            .map(|(group, &value)| {
+                Rectangle::new(
+                    [(left_of(group), 0.0), (left_of(group) + width, value)],
+                    colour.filled(),
+                )
+            });
+        chart
+            .draw_series(bars)?
+            .label(&series.name)
+            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], colour.filled()));
+    }
+    if !panel.series.is_empty() {
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .label_font((FONT_FAMILY, 13))

@@ -155,6 +155,34 @@ impl fmt::Display for PolicyChoice {
 }
 
 impl PolicyChoice {
+    /// The parameters of the policy's networks, summed over its single-task models (batch-norm
+    /// statistics excluded), or `None` for a built-in policy, which has none.
+    pub fn parameter_count(&self) -> Result<Option<usize>, PolicyError> {
+        match self {
+            PolicyChoice::Builtin(_) => Ok(None),
+            PolicyChoice::Checkpoint(paths) => paths
+                .iter()
+                .map(|path| {
+                    NavigationModel::load(path, &Device::Cpu)
+                        .map(|model| model.parameter_counts().total())
+                        .map_err(|source| PolicyError::Checkpoint {
+                            path: path.clone(),
+                            source,
+                        })
+                })
+                .sum::<Result<usize, _>>()
+                .map(Some),
+            PolicyChoice::Untrained {
+                architecture,
+                preset,
+            } => Ok(Some(
+                ModelConfig::preset(*architecture, *preset)
+                    .parameter_counts()?
+                    .total(),
+            )),
+        }
+    }
+
     /// The policy for `slots` slots of a scenario seeded with `seed`: learned ones are checked
     /// to read what the scenario's `sensors` make (sizes, modalities) and to serve `tasks`.
     pub fn build(

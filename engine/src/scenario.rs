@@ -223,12 +223,37 @@ impl ScenarioFile {
     /// Reads the file, replaces the overridden keys, then parses and validates the result. An
     /// error at an overridden key names the override instead of a line.
     pub fn load(&self) -> Result<Scenario, ScenarioError> {
-        let text = read_scenario_text(&self.path)?;
+        let text = read_config_text(&self.path)?;
         Scenario::parse_with_overrides(&text, &self.path, &self.overrides)
     }
 }
 
-fn read_scenario_text(path: &Path) -> Result<String, ScenarioError> {
+/// Deserializes TOML `text` into a `T` and checks it with `validate`; an error names `path`,
+/// the line and column, and the dotted key, as scenario errors do (`path` is only for errors).
+pub fn parse_toml<T: serde::de::DeserializeOwned>(
+    text: &str,
+    path: &Path,
+    validate: impl FnOnce(&T) -> Result<(), ConfigError>,
+) -> Result<T, ConfigError> {
+    let value: T = toml::from_str(text).map_err(|error| {
+        let offset = error.span().map(|span| span.start);
+        ConfigError {
+            file: None,
+            location: None,
+            key: offset.and_then(|offset| key_at(text, offset)),
+            message: error.message().to_string(),
+        }
+        .in_file(path, offset.map(|offset| line_and_column(text, offset)))
+    })?;
+    validate(&value).map_err(|error| {
+        let location = error.key.as_deref().and_then(|key| locate_key(text, key));
+        error.in_file(path, location)
+    })?;
+    Ok(value)
+}
+
+/// The text of a file to parse, or an error naming it.
+pub fn read_config_text(path: &Path) -> Result<String, ConfigError> {
     std::fs::read_to_string(path)
         .map_err(|error| ConfigError::whole(format!("cannot be read: {error}")).in_file(path, None))
 }
@@ -236,7 +261,7 @@ fn read_scenario_text(path: &Path) -> Result<String, ScenarioError> {
 impl Scenario {
     /// Reads, parses and validates a scenario file.
     pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
-        Self::parse(&read_scenario_text(path)?, path)
+        Self::parse(&read_config_text(path)?, path)
     }
 
     /// [`Scenario::parse`] of `text` with `overrides` replacing its keys, in order. Errors
@@ -278,21 +303,7 @@ impl Scenario {
 
     /// Parses and validates scenario text; `path` only names the file in errors.
     pub fn parse(text: &str, path: &Path) -> Result<Scenario, ScenarioError> {
-        let scenario: Scenario = toml::from_str(text).map_err(|error| {
-            let offset = error.span().map(|span| span.start);
-            ConfigError {
-                file: None,
-                location: None,
-                key: offset.and_then(|offset| key_at(text, offset)),
-                message: error.message().to_string(),
-            }
-            .in_file(path, offset.map(|offset| line_and_column(text, offset)))
-        })?;
-        scenario.validate().map_err(|error| {
-            let location = error.key.as_deref().and_then(|key| locate_key(text, key));
-            error.in_file(path, location)
-        })?;
-        Ok(scenario)
+        parse_toml(text, path, Scenario::validate)
     }
 
     /// The directory `run` writes into.
@@ -456,17 +467,28 @@ fn key_at(text: &str, offset: usize) -> Option<String> {
 }
 
 /// Pushes onto `path` the keys leading to the entry that covers `offset`; false if none does. A
-/// table's own span covers only its header, so every table is searched.
+/// table's own span covers only its header, so every table is searched, and the tables of an
+/// array of tables too (named `key[index]`, as in `agents[1].policy`).
 fn search_key(table: &toml::de::DeTable, offset: usize, path: &mut Vec<String>) -> bool {
     for (key, value) in table.iter() {
         path.push(key.get_ref().to_string());
         if key.span().contains(&offset) || value.span().contains(&offset) {
             return true;
         }
-        if let toml::de::DeValue::Table(inner) = value.get_ref()
-            && search_key(inner, offset, path)
-        {
-            return true;
+        match value.get_ref() {
+            toml::de::DeValue::Table(inner) if search_key(inner, offset, path) => return true,
+            toml::de::DeValue::Array(items) => {
+                for (index, item) in items.iter().enumerate() {
+                    if let toml::de::DeValue::Table(inner) = item.get_ref() {
+                        *path.last_mut().expect("pushed above") =
+                            format!("{}[{index}]", key.get_ref());
+                        if search_key(inner, offset, path) {
+                            return true;
+                        }
+                    }
+                }
+            }
+            _ => {}
         }
         path.pop();
     }

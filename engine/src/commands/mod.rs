@@ -3,6 +3,7 @@
 mod agent_info;
 mod audio;
 mod bench;
+mod evaluate;
 mod generate_dataset;
 mod render;
 mod run;
@@ -22,6 +23,9 @@ use crate::world_data::WorldData;
 pub use agent_info::agent_info;
 pub use audio::audio;
 pub use bench::{BenchReport, bench, measure};
+pub use evaluate::{
+    AgentEntry, AgentResult, EvaluationReport, EvaluationSpec, evaluate as evaluate_agents,
+};
 pub use generate_dataset::generate_dataset;
 pub use render::render;
 pub use run::{RunOverrides, RunReport, evaluate, evaluate_with_plugins, run};

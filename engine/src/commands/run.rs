@@ -1,12 +1,13 @@
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::Context;
 use glam::Vec2;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
-use vxn_systems::episodes::{EpisodeQueue, EpisodeSource};
+use vxn_systems::episodes::{EpisodeQueue, EpisodeSource, PreparedEpisode};
 use vxn_systems::metrics::TaskSplitResult;
 
 use crate::episode_sets::{evaluation_episodes, prepare_episodes};
@@ -36,7 +37,24 @@ pub struct RunReport {
     pub scenario: String,
     pub seed: u64,
     pub policy: String,
+    /// A digest of the episodes evaluated (FNV-1a of their JSON, in hexadecimal): equal digests
+    /// mean the same episodes, so two reports can be compared.
+    pub episodes_digest: String,
     pub results: Vec<TaskSplitResult>,
+}
+
+/// The 64-bit FNV-1a hash of the episodes' JSON, in hexadecimal: stable across runs, builds and
+/// machines, unlike the standard library's hasher.
+fn episodes_digest(episodes: &[Arc<PreparedEpisode>]) -> anyhow::Result<String> {
+    const OFFSET_BASIS: u64 = 0xcbf2_9ce4_8422_2325;
+    const PRIME: u64 = 0x0100_0000_01b3;
+    let mut hash = OFFSET_BASIS;
+    for prepared in episodes {
+        for byte in serde_json::to_vec(&prepared.episode)? {
+            hash = (hash ^ u64::from(byte)).wrapping_mul(PRIME);
+        }
+    }
+    Ok(format!("{hash:016x}"))
 }
 
 /// Evaluates the scenario's policy on its tasks and splits; writes the report, the recording and the
@@ -88,6 +106,7 @@ pub fn evaluate_with_plugins(
         }
     }
     let prepared = prepare_episodes(episodes, scenario.agent.step_length);
+    let digest = episodes_digest(&prepared)?;
     let total = prepared.len() as u64;
     let slots = scenario
         .run
@@ -143,6 +162,7 @@ pub fn evaluate_with_plugins(
         scenario: scenario.name.clone(),
         seed: scenario.seed,
         policy: scenario.run.policy.to_string(),
+        episodes_digest: digest,
         results: engine.metrics().results(),
     };
     let report_path = output.join("report.json");
