@@ -26,7 +26,7 @@ fn native(module: &Bound<'_, PyModule>) -> PyResult<()> {
         usize::from(vxn_components::Action::STOP.0) + 1,
     )?;
     module.add("SUB_VIEWS", vxn_components::SUB_VIEW_COUNT)?;
-    module.add("METRICS", simulator::METRICS)?;
+    module.add("METRICS", simulator::METRICS.map(|(name, _)| name))?;
     module.add(
         "TASKS",
         vxn_components::Task::ALL

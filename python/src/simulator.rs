@@ -84,35 +84,25 @@ type StepArrays<'py> = (
     Bound<'py, PyArray1<bool>>,
 );
 
-/// The metrics of an ended episode in `infos["final_info"]`, in this order.
-pub const METRICS: [&str; 9] = [
-    "success",
-    "spl",
-    "navigation_error",
-    "oracle_success",
-    "ndtw",
-    "sdtw",
-    "path_length",
-    "steps",
-    "collisions",
+/// The metrics of an ended episode in `infos["final_info"]`, in this order, each with its value
+/// for an outcome (NaN for nDTW and SDTW outside VLN).
+pub const METRICS: [(&str, fn(&EpisodeOutcome) -> f64); 9] = [
+    ("success", |outcome| flag(outcome.success)),
+    ("spl", |outcome| f64::from(outcome.spl)),
+    ("navigation_error", |outcome| {
+        f64::from(outcome.navigation_error)
+    }),
+    ("oracle_success", |outcome| flag(outcome.oracle_success)),
+    ("ndtw", |outcome| outcome.ndtw.map_or(f64::NAN, f64::from)),
+    ("sdtw", |outcome| {
+        outcome
+            .ndtw
+            .map_or(f64::NAN, |ndtw| flag(outcome.success) * f64::from(ndtw))
+    }),
+    ("path_length", |outcome| f64::from(outcome.path_length)),
+    ("steps", |outcome| f64::from(outcome.steps)),
+    ("collisions", |outcome| f64::from(outcome.collisions)),
 ];
-
-/// `metric`'s value for `outcome`, as [`METRICS`] names it (NaN for nDTW and SDTW outside VLN).
-fn metric(metric: &str, outcome: &EpisodeOutcome) -> f64 {
-    let ndtw = outcome.ndtw.map_or(f64::NAN, f64::from);
-    match metric {
-        "success" => flag(outcome.success),
-        "spl" => f64::from(outcome.spl),
-        "navigation_error" => f64::from(outcome.navigation_error),
-        "oracle_success" => flag(outcome.oracle_success),
-        "ndtw" => ndtw,
-        "sdtw" => flag(outcome.success) * ndtw,
-        "path_length" => f64::from(outcome.path_length),
-        "steps" => f64::from(outcome.steps),
-        "collisions" => f64::from(outcome.collisions),
-        _ => unreachable!("METRICS names {metric}"),
-    }
-}
 
 /// What the last step did to every slot, in slot order. The buffers are kept from step to step.
 struct StepResults {
@@ -604,10 +594,10 @@ impl Simulator {
             infos.set_item("final_obs", PyArray1::from_vec(py, final_observations))?;
             infos.set_item("_final_obs", &mask)?;
             let final_info = PyDict::new(py);
-            for name in METRICS {
+            for (name, metric) in METRICS {
                 let mut values = vec![0.0; self.slots];
                 for (slot, outcome) in ended {
-                    values[*slot] = metric(name, outcome);
+                    values[*slot] = metric(outcome);
                 }
                 final_info.set_item(name, PyArray1::from_vec(py, values))?;
                 final_info.set_item(format!("_{name}"), &mask)?;
