@@ -15,6 +15,7 @@ the bench loop, or Python and the bindings). Build both in release mode first:
 import argparse
 import json
 import pathlib
+import statistics
 import subprocess
 import time
 import tomllib
@@ -83,14 +84,25 @@ def main():
         default=[pathlib.Path("scenarios/bench-core.toml"), pathlib.Path("scenarios/bench-rgbd-32.toml")],
     )
     parser.add_argument("--engine", type=pathlib.Path, default=pathlib.Path("target/release/vxn-engine"))
+    parser.add_argument(
+        "--repeats",
+        type=int,
+        default=3,
+        help="engine and Python runs alternated this many times per scenario; the ratio "
+        "printed last is the median of the pairs' ratios (a shared machine's speed drifts)",
+    )
     arguments = parser.parse_args()
     print("agent-steps/s (ms per step in the engine's step sets / ms per whole step)")
     print(f"{'scenario':28} {'engine bench':>29} {'python':>29} {'ratio':>7}")
     for scenario in arguments.scenarios:
-        rust = engine_figure(arguments.engine, scenario)
-        python = python_figure(scenario)
-        ratio = python.agent_steps_per_s / rust.agent_steps_per_s
-        print(f"{str(scenario):28} {rust!s:>29} {python!s:>29} {ratio:7.3f}")
+        ratios = []
+        for _ in range(max(arguments.repeats, 1)):
+            rust = engine_figure(arguments.engine, scenario)
+            python = python_figure(scenario)
+            ratios.append(python.agent_steps_per_s / rust.agent_steps_per_s)
+            print(f"{str(scenario):28} {rust!s:>29} {python!s:>29} {ratios[-1]:7.3f}")
+        print(f"{str(scenario):28} {'median of ' + str(len(ratios)) + ' pairs':>59} {statistics.median(ratios):7.3f}")
+
 
 if __name__ == "__main__":
     main()
