@@ -84,9 +84,12 @@ type StepArrays<'py> = (
     Bound<'py, PyArray1<bool>>,
 );
 
-/// The metrics of an ended episode in `infos["final_info"]`, in this order, each with its value
-/// for an outcome (NaN for nDTW and SDTW outside VLN).
-pub const METRICS: [(&str, fn(&EpisodeOutcome) -> f64); 9] = [
+/// A metric's name in `infos["final_info"]` and its value for an outcome.
+type Metric = (&'static str, fn(&EpisodeOutcome) -> f64);
+
+/// The metrics of an ended episode in `infos["final_info"]`, in this order (nDTW and SDTW are
+/// NaN outside VLN).
+pub const METRICS: [Metric; 9] = [
     ("success", |outcome| flag(outcome.success)),
     ("spl", |outcome| f64::from(outcome.spl)),
     ("navigation_error", |outcome| {
@@ -620,9 +623,9 @@ impl Simulator {
     /// split's fixed set go idle once it is used up.
     fn active<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<bool>>> {
         self.check_open()?;
-        let world = &mut self.engine.app.world;
+        let world = &self.engine.app.world;
         let mut active = vec![false; self.slots];
-        for (slot, episode) in world.query::<(&EpisodeSlot, &ActiveEpisode)>().iter(world) {
+        for (slot, episode) in self.episode_query.iter(world) {
             active[slot.0 as usize] = episode.current.is_some();
         }
         Ok(PyArray1::from_vec(py, active))
