@@ -13,6 +13,7 @@ use std::sync::OnceLock;
 use image::RgbImage;
 use plotters::backend::RGBPixel;
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::data::float::FloatPrettyPrinter;
 use plotters::prelude::*;
 use plotters::style::{FontStyle, register_font};
@@ -209,6 +210,10 @@ fn register_built_in_font() -> bool {
 /// Any error of the plotting library, boxed so that its generic types stay out of the API.
 type DrawResult = Result<(), Box<dyn std::error::Error + Send + Sync>>;
 
+/// A panel's chart: floating-point axes on the image buffer.
+type Chart<'a, 'b> =
+    ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
 /// Renders the grid into `pixels`, an RGB buffer of `size`, each panel with `draw`.
 fn render<P>(
     panels: &[P],
@@ -240,12 +245,7 @@ fn draw_panel(panel: &Panel, area: &DrawingArea<BitMapBackend<'_>, Shift>) -> Dr
     let y_range = axis_range(all_points.clone().map(|(_, y)| *y));
     let legend_corner = legend_corner(all_points, panel.series.len(), &x_range, &y_range);
 
-    let mut chart = ChartBuilder::on(area)
-        .caption(&panel.title, (FONT_FAMILY, 20))
-        .margin(12)
-        .x_label_area_size(44)
-        .y_label_area_size(68)
-        .build_cartesian_2d(x_range, y_range)?;
+    let mut chart = titled_chart(area, &panel.title, x_range, y_range)?;
     chart
         .configure_mesh()
         .x_desc(&panel.x_label)
@@ -273,14 +273,36 @@ fn draw_panel(panel: &Panel, area: &DrawingArea<BitMapBackend<'_>, Shift>) -> Dr
         }
     }
     if !panel.series.is_empty() {
-        chart
-            .configure_series_labels()
-            .position(legend_corner)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font((FONT_FAMILY, 13))
-            .draw()?;
+        draw_legend(&mut chart, legend_corner)?;
     }
+    Ok(())
+}
+
+/// A chart of the panels' layout in `area`: `title` above, room for tick labels, and
+/// `x_range` × `y_range` as its axes.
+fn titled_chart<'a, 'b>(
+    area: &'a DrawingArea<BitMapBackend<'b>, Shift>,
+    title: &str,
+    x_range: Range<f64>,
+    y_range: Range<f64>,
+) -> Result<Chart<'a, 'b>, Box<dyn std::error::Error + Send + Sync>> {
+    Ok(ChartBuilder::on(area)
+        .caption(title, (FONT_FAMILY, 20))
+        .margin(12)
+        .x_label_area_size(44)
+        .y_label_area_size(68)
+        .build_cartesian_2d(x_range, y_range)?)
+}
+
+/// Draws the legend of the chart's labelled series at `position`.
+fn draw_legend<'a, 'b: 'a>(chart: &mut Chart<'a, 'b>, position: SeriesLabelPosition) -> DrawResult {
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font((FONT_FAMILY, 13))
+        .draw()?;
     Ok(())
 }
 
@@ -297,12 +319,7 @@ fn draw_bar_panel(panel: &BarPanel, area: &DrawingArea<BitMapBackend<'_>, Shift>
     // Room above the highest bar for the legend.
     let y_range = 0.0..if highest > 0.0 { 1.3 * highest } else { 1.0 };
     let x_range = -0.5..groups as f64 - 0.5;
-    let mut chart = ChartBuilder::on(area)
-        .caption(&panel.title, (FONT_FAMILY, 20))
-        .margin(12)
-        .x_label_area_size(44)
-        .y_label_area_size(68)
-        .build_cartesian_2d(x_range, y_range)?;
+    let mut chart = titled_chart(area, &panel.title, x_range, y_range)?;
     let group_name = |x: &f64| {
         let index = x.round();
         let at_centre = (x - index).abs() < 1e-6 && index >= 0.0;
@@ -342,13 +359,7 @@ fn draw_bar_panel(panel: &BarPanel, area: &DrawingArea<BitMapBackend<'_>, Shift>
             .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], colour.filled()));
     }
     if !panel.series.is_empty() {
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font((FONT_FAMILY, 13))
-            .draw()?;
+        draw_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
     }
     Ok(())
 }
