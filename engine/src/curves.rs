@@ -310,11 +310,10 @@ fn draw_legend<'a, 'b: 'a>(chart: &mut Chart<'a, 'b>, position: SeriesLabelPosit
 /// its name is the tick label, and its bars share 80 % of the unit width.
 fn draw_bar_panel(panel: &BarPanel, area: &DrawingArea<BitMapBackend<'_>, Shift>) -> DrawResult {
     let groups = panel.groups.len().max(1);
-    let drawable = |value: f64| value.is_finite() && value.abs() <= LARGEST_MAGNITUDE;
     let values = panel.series.iter().flat_map(|series| series.values.iter());
     let highest = values
         .copied()
-        .filter(|value| drawable(*value))
+        .filter(|value| is_drawable_value(*value))
         .fold(0.0, f64::max);
     // Room above the highest bar for the legend.
     let y_range = 0.0..if highest > 0.0 { 1.3 * highest } else { 1.0 };
@@ -346,7 +345,7 @@ fn draw_bar_panel(panel: &BarPanel, area: &DrawingArea<BitMapBackend<'_>, Shift>
             .values
             .iter()
             .enumerate()
-            .filter(|(_, value)| drawable(**value))
+            .filter(|(_, value)| is_drawable_value(**value))
             .map(|(group, &value)| {
                 Rectangle::new(
                     [(left_of(group), 0.0), (left_of(group) + width, value)],
@@ -419,9 +418,13 @@ fn legend_corner<'a>(
 /// Whether a point can be placed on the axes: both coordinates finite and no larger in
 /// magnitude than [`LARGEST_MAGNITUDE`].
 fn is_drawable(&(x, y): &(f64, f64)) -> bool {
-    [x, y]
-        .iter()
-        .all(|value| value.is_finite() && value.abs() <= LARGEST_MAGNITUDE)
+    is_drawable_value(x) && is_drawable_value(y)
+}
+
+/// Whether a coordinate can be placed on an axis: finite and no larger in magnitude than
+/// [`LARGEST_MAGNITUDE`].
+fn is_drawable_value(value: f64) -> bool {
+    value.is_finite() && value.abs() <= LARGEST_MAGNITUDE
 }
 
 /// The largest coordinate magnitude drawn, far beyond any learning curve. It keeps the axis

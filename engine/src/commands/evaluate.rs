@@ -220,31 +220,65 @@ fn result_of(agent: &AgentResult, task: Task, split: Split) -> Option<&TaskSplit
         .find(|result| result.task == task && result.split == split)
 }
 
-/// The columns of one split in a task's table: the paper's SR, NE, OR and SPL, and for VLN
-/// nDTW and SDTW. Rates are percentages, NE metres.
-fn split_columns(task: Task) -> &'static [&'static str] {
+/// A column of one split in a task's table: its name, its value in a result (`None` where it
+/// does not apply) and whether it is printed as a percentage.
+struct Column {
+    name: &'static str,
+    value: fn(&TaskSplitResult) -> Option<f64>,
+    percent: bool,
+}
+
+/// Every column, in the tables' order: the paper's SR, NE, OR and SPL, then nDTW and SDTW, which
+/// only VLN has.
+const COLUMNS: [Column; 6] = [
+    Column {
+        name: "SR",
+        value: |result| Some(result.success_rate),
+        percent: true,
+    },
+    Column {
+        name: "NE",
+        value: |result| Some(result.navigation_error),
+        percent: false,
+    },
+    Column {
+        name: "OR",
+        value: |result| Some(result.oracle_success_rate),
+        percent: true,
+    },
+    Column {
+        name: "SPL",
+        value: |result| Some(result.spl),
+        percent: true,
+    },
+    Column {
+        name: "nDTW",
+        value: |result| result.ndtw,
+        percent: true,
+    },
+    Column {
+        name: "SDTW",
+        value: |result| result.sdtw,
+        percent: true,
+    },
+];
+
+/// The columns of one split in a task's table: all of them for VLN, the paper's four otherwise.
+fn split_columns(task: Task) -> &'static [Column] {
     if task == Task::Vln {
-        &["SR", "NE", "OR", "SPL", "nDTW", "SDTW"]
+        &COLUMNS
     } else {
-        &["SR", "NE", "OR", "SPL"]
+        &COLUMNS[..4]
     }
 }
 
-/// The value of column `column` (see [`split_columns`]) of a result, formatted as the paper
-/// prints it, or `-` where there is none.
-fn cell(result: Option<&TaskSplitResult>, column: &str) -> String {
-    let Some(result) = result else {
-        return "-".into();
-    };
-    let percent = |value: f64| format!("{:.1}", 100.0 * value);
-    match column {
-        "SR" => percent(result.success_rate),
-        "NE" => format!("{:.2}", result.navigation_error),
-        "OR" => percent(result.oracle_success_rate),
-        "SPL" => percent(result.spl),
-        "nDTW" => result.ndtw.map_or("-".into(), percent),
-        "SDTW" => result.sdtw.map_or("-".into(), percent),
-        _ => unreachable!("split_columns names {column}"),
+/// The value of `column` in a result, formatted as the paper prints it (rates as percentages,
+/// NE in metres), or `-` where there is none.
+fn cell(result: Option<&TaskSplitResult>, column: &Column) -> String {
+    match result.and_then(column.value) {
+        None => "-".into(),
+        Some(value) if column.percent => format!("{:.1}", 100.0 * value),
+        Some(value) => format!("{value:.2}"),
     }
 }
 
@@ -269,7 +303,7 @@ fn markdown_tables(report: &EvaluationReport) -> String {
         let mut rule = "| --- | ---: |".to_string();
         for split in &report.splits {
             for column in columns {
-                let _ = write!(header, " {} {column} |", split.name());
+                let _ = write!(header, " {} {} |", split.name(), column.name);
                 rule.push_str(" ---: |");
             }
         }
@@ -294,7 +328,7 @@ fn csv_table(report: &EvaluationReport) -> String {
     let mut text = "agent,policy,parameters,task".to_string();
     for split in &report.splits {
         for column in columns {
-            let _ = write!(text, ",{}_{column}", split.name());
+            let _ = write!(text, ",{}_{}", split.name(), column.name);
         }
     }
     text.push('\n');
