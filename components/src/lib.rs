@@ -24,7 +24,8 @@ pub use episode::{
 pub use rules::{AgentBody, RewardWeights, TaskRules};
 pub use scene::{
     Door, InstanceId, Material, MaterialId, OCTAVE_BANDS_HZ, ObjectInstance, Pattern, Rect, Room,
-    RoomId, Scene, SceneId, SceneSplit, SemanticClass, TriangleLabel, TriangleMesh,
+    RoomId, Scene, SceneId, SceneSplit, SemanticClass, Texture, TextureId, TriangleLabel,
+    TriangleMesh,
 };
 pub use seeds::stream_seed;
 pub use task::{Split, Task};

@@ -14,6 +14,8 @@ pub type RoomId = u16;
 pub type InstanceId = u32;
 /// Index of a material in [`Scene::materials`].
 pub type MaterialId = u16;
+/// Index of a texture in [`Scene::textures`].
+pub type TextureId = u16;
 
 /// Which scene split a scene belongs to: `train` scenes also host `val_seen` episodes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -140,6 +142,22 @@ pub enum Pattern {
         period: f32,
         contrast: f32,
     },
+    /// The albedo times the colour of a texture at the surface's texture coordinates (glTF's
+    /// base-colour texture), sampled at the nearest texel and wrapping outside [0, 1].
+    Texture {
+        texture: TextureId,
+    },
+}
+
+/// A base-colour image, as glTF materials carry them: 8-bit sRGB texels, row-major from the
+/// top-left corner; texture coordinate (0, 0) is the top-left corner of the image and (1, 1) the
+/// bottom-right, as in glTF.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Texture {
+    pub width: u32,
+    pub height: u32,
+    /// `width · height` sRGB-encoded colours.
+    pub texels: Vec<[u8; 3]>,
 }
 
 /// What a surface looks and sounds like.
@@ -178,6 +196,9 @@ pub struct TriangleLabel {
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct TriangleMesh {
     pub positions: Vec<Vec3>,
+    /// Texture coordinates per vertex, for materials with a [`Pattern::Texture`]: empty when no
+    /// vertex has any, else one per position.
+    pub texture_coordinates: Vec<Vec2>,
     pub triangles: Vec<[u32; 3]>,
     pub labels: Vec<TriangleLabel>,
 }
@@ -188,9 +209,21 @@ impl TriangleMesh {
         self.triangles[index].map(|vertex| self.positions[vertex as usize])
     }
 
-    /// Appends another mesh, re-indexing its vertices.
+    /// Appends another mesh, re-indexing its vertices. When only one of the two has texture
+    /// coordinates, the other's vertices get (0, 0).
     pub fn append(&mut self, other: &TriangleMesh) {
         let base = self.positions.len() as u32;
+        if !other.texture_coordinates.is_empty() || !self.texture_coordinates.is_empty() {
+            self.texture_coordinates
+                .resize(self.positions.len(), Vec2::ZERO);
+            if other.texture_coordinates.is_empty() {
+                self.texture_coordinates
+                    .resize(self.positions.len() + other.positions.len(), Vec2::ZERO);
+            } else {
+                self.texture_coordinates
+                    .extend_from_slice(&other.texture_coordinates);
+            }
+        }
         self.positions.extend_from_slice(&other.positions);
         self.triangles.extend(
             other
@@ -219,6 +252,8 @@ pub struct Scene {
     pub doors: Vec<Door>,
     pub objects: Vec<ObjectInstance>,
     pub materials: Vec<Material>,
+    /// The images of the materials' [`Pattern::Texture`]s; empty for generated houses.
+    pub textures: Vec<Texture>,
     pub mesh: TriangleMesh,
 }
 

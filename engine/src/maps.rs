@@ -409,6 +409,7 @@ mod tests {
                 yaw: 0.0,
             }],
             materials: Vec::new(),
+            textures: Vec::new(),
             mesh: TriangleMesh::default(),
         }
     }

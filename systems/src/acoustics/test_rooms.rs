@@ -93,6 +93,7 @@ impl RoomBuilder {
             doors: Vec::new(),
             objects: Vec::new(),
             materials: self.materials,
+            textures: Vec::new(),
             mesh: self.mesh,
         }
     }

@@ -26,6 +26,7 @@ pub(crate) fn floor(min: Vec2, max: Vec2) -> TriangleMesh {
             Vec3::new(max.x, 0.0, max.y),
             Vec3::new(max.x, 0.0, min.y),
         ],
+        texture_coordinates: Vec::new(),
         triangles: vec![[0, 1, 2], [0, 2, 3]],
         labels: vec![label(SemanticClass::Floor); 2],
     }
@@ -117,6 +118,7 @@ pub(crate) fn scene(parts: &[TriangleMesh]) -> Scene {
         doors: Vec::new(),
         objects: Vec::new(),
         materials: Vec::new(),
+        textures: Vec::new(),
         mesh,
     }
 }

@@ -103,6 +103,7 @@ fn geometry_scene(mesh: TriangleMesh, materials: Vec<Material>) -> Scene {
         doors: Vec::new(),
         objects: Vec::new(),
         materials,
+        textures: Vec::new(),
         mesh,
     }
 }

@@ -198,6 +198,7 @@ fn wall_scene(distance: f32, albedo: [f32; 3]) -> Scene {
             Vec3::new(half, half, z),
             Vec3::new(-half, half, z),
         ],
+        texture_coordinates: Vec::new(),
         triangles: vec![[0, 1, 2], [0, 2, 3]],
         labels: vec![label, label],
     };
@@ -217,6 +218,7 @@ fn wall_scene(distance: f32, albedo: [f32; 3]) -> Scene {
             absorption: [0.0; 6],
             scattering: 0.0,
         }],
+        textures: Vec::new(),
         mesh,
     }
 }

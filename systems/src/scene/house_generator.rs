@@ -58,6 +58,7 @@ pub fn generate_house(config: &HouseConfig, name: String, split: SceneSplit, see
         doors: plan.doors,
         objects,
         materials: Surface::palette(),
+        textures: Vec::new(),
         mesh: mesh.finish(),
     }
 }

@@ -117,6 +117,7 @@ pub fn small_house() -> Scene {
         ],
         objects,
         materials: Vec::new(),
+        textures: Vec::new(),
         mesh,
     }
 }
