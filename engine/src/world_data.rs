@@ -19,16 +19,35 @@ pub struct WorldData {
 }
 
 impl WorldData {
-    /// Generates the scenario's scenes and their navigation grids (in parallel, deterministically).
+    /// Generates or loads the scenario's scenes and builds their navigation grids (in parallel,
+    /// deterministically). Fails when a scene file cannot be read or used, or when a scene has
+    /// no floor where the agent's body fits.
     pub fn build(scenario: &Scenario) -> Result<WorldData, ConfigError> {
         let started = Instant::now();
-        let scenes = SceneLibrary::generate(&scenario.world, scenario.seed);
+        let scenes = SceneLibrary::build(&scenario.world, scenario.seed)?;
         let grids = scenes
             .scenes
             .par_iter()
             .map(|scene| NavigationGrid::from_scene(scene, &scenario.agent, &scenario.navigation))
             .collect::<Result<Vec<NavigationGrid>, ConfigError>>()
             .map_err(|error| error.within("navigation"))?;
+        if let Some((scene, _)) = scenes
+            .scenes
+            .iter()
+            .zip(&grids)
+            .find(|(_, grid)| grid.island_count() == 0)
+        {
+            let message = format!(
+                "scene `{}` has no navigable floor: nowhere on its floor at y = 0 does a body of \
+                 radius {} m and height {} m fit",
+                scene.name, scenario.agent.radius, scenario.agent.height
+            );
+            let error = ConfigError::whole(message);
+            return Err(match &scenario.world.scene_files {
+                Some(files) => error.in_file(files.directory.join(&scene.name), None),
+                None => error,
+            });
+        }
         Ok(WorldData {
             scenes,
             navigation: NavigationLibrary { grids },

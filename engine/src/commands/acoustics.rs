@@ -52,7 +52,8 @@ pub fn acoustics(source: &ScenarioFile) -> anyhow::Result<()> {
         .map_or_else(AudioConfig::default, Clone::clone)
         .acoustics;
     config.max_duration_seconds = config.max_duration_seconds.max(MEASURED_SECONDS);
-    let library = SceneLibrary::generate(&scenario.world, scenario.seed);
+    let library = SceneLibrary::build(&scenario.world, scenario.seed)
+        .map_err(vxn_components::ConfigError::from)?;
     let per_scene = library
         .scenes
         .par_iter()

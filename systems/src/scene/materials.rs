@@ -560,3 +560,76 @@ impl Surface {
         Self::ALL.iter().map(|surface| surface.material()).collect()
     }
 }
+
+/// Words in a material's name, each with the octave-band absorption and the scattering of what
+/// it names, in the order they are looked for: soft furnishings before the hard surfaces they
+/// may be named with ("sofa_leather", "curtain_glass_door").
+const ACOUSTICS_BY_NAME_WORD: [(&[&str], [f32; 6], f32); 11] = [
+    (&["carpet", "rug"], CARPET_ON_UNDERLAY, 0.2),
+    (
+        &[
+            "sofa",
+            "couch",
+            "cushion",
+            "upholster",
+            "mattress",
+            "bed",
+            "seat",
+        ],
+        UPHOLSTERED_SEATING,
+        0.6,
+    ),
+    (
+        &["curtain", "drape", "fabric", "cloth", "towel", "textile"],
+        DRAPED_FABRIC,
+        0.5,
+    ),
+    (&["acoustic"], ACOUSTIC_CEILING_BOARD, 0.3),
+    (&["glass", "window", "mirror"], SMALL_GLASS_PANE, 0.05),
+    (
+        &[
+            "tile",
+            "ceramic",
+            "marble",
+            "porcelain",
+            "stone",
+            "granite",
+            "metal",
+            "steel",
+            "chrome",
+        ],
+        GLAZED_TILE,
+        0.05,
+    ),
+    (&["brick"], UNGLAZED_BRICK, 0.2),
+    (&["concrete", "cement", "block"], PAINTED_BLOCK, 0.1),
+    (
+        &["plastic", "laminate", "linoleum", "vinyl", "rubber"],
+        LINOLEUM_OR_RUBBER,
+        0.05,
+    ),
+    (
+        &["floor", "parquet", "floorboard"],
+        WOOD_FLOOR_ON_JOISTS,
+        0.1,
+    ),
+    (
+        &["wood", "oak", "pine", "walnut", "timber"],
+        SOLID_WOOD_PANEL,
+        0.1,
+    ),
+];
+
+/// The octave-band absorption and the scattering of a material known only by its name (a
+/// loaded scene's): those of the first word of [`ACOUSTICS_BY_NAME_WORD`] found in the name,
+/// ignoring case, else painted plasterboard on studs, the walls and ceilings of most homes.
+pub(crate) fn acoustics_of_material_name(name: &str) -> ([f32; 6], f32) {
+    let name = name.to_ascii_lowercase();
+    ACOUSTICS_BY_NAME_WORD
+        .iter()
+        .find(|(words, _, _)| words.iter().any(|word| name.contains(word)))
+        .map_or(
+            (PLASTERBOARD_ON_STUDS, 0.1),
+            |(_, absorption, scattering)| (*absorption, *scattering),
+        )
+}

@@ -1,12 +1,16 @@
 //! Scenes: seeded procedural houses (floor plans of several layout families, walls with doors,
-//! furniture of every object category, acoustic materials, one labelled triangle mesh) and the
-//! scene library that loads a world's scenes through one [`SceneSource`] interface.
+//! furniture of every object category, acoustic materials, one labelled triangle mesh), scenes
+//! read from glTF files, and the scene library that loads a world's scenes through one
+//! [`SceneSource`] interface.
 
 mod architecture;
 mod floor_plan;
 mod free_floor;
 mod furniture_model;
 mod furniture_placer;
+mod gltf_scene;
+#[cfg(test)]
+mod gltf_tests;
 mod house_config;
 mod house_generator;
 mod layout_family;
@@ -19,8 +23,9 @@ mod scene_source;
 mod tests;
 mod zoned_layout;
 
+pub use gltf_scene::{GltfScene, UpAxis};
 pub use house_config::{DOOR_HEIGHT, HouseConfig, MAX_EXTRA_ROOMS};
 pub use house_generator::generate_house;
 pub use layout_family::LayoutFamily;
-pub use scene_library::{SceneLibrary, WorldConfig, house_seed};
+pub use scene_library::{SceneFilesConfig, SceneLibrary, WorldConfig, house_seed};
 pub use scene_source::{ProceduralHouse, SceneError, SceneSource};

@@ -1,14 +1,16 @@
 use std::collections::HashSet;
+use std::path::PathBuf;
 
 use bevy_ecs::resource::Resource;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use vxn_components::{ConfigChecks, ConfigError, Scene, SceneId, SceneSplit};
 
+use super::gltf_scene::{GltfScene, UpAxis};
 use super::house_config::HouseConfig;
 use super::scene_source::{ProceduralHouse, SceneError, SceneSource};
 
-/// How many procedural houses a world has and how they are built.
+/// The scenes of a world: procedural houses, or with `scene_files` the scenes of glTF files.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct WorldConfig {
@@ -18,6 +20,9 @@ pub struct WorldConfig {
     pub val_unseen_scenes: usize,
     /// How every house is built.
     pub house: HouseConfig,
+    /// Scenes read from glTF files instead of generated houses (then `train_scenes`,
+    /// `val_unseen_scenes` and `house` are not used).
+    pub scene_files: Option<SceneFilesConfig>,
 }
 
 impl Default for WorldConfig {
@@ -26,7 +31,85 @@ impl Default for WorldConfig {
             train_scenes: 58,
             val_unseen_scenes: 11,
             house: HouseConfig::default(),
+            scene_files: None,
         }
+    }
+}
+
+/// The `[world.scene_files]` table: glTF scenes (see [`GltfScene`] for what a file must hold)
+/// under one directory, as Habitat's `scenes_dir`. A scene's name is its path relative to the
+/// directory, so that episode files' `scene_id`s (`mp3d/17DRP5sb8fy/17DRP5sb8fy.glb`) name it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFilesConfig {
+    /// The directory the file names are relative to (itself relative to the working directory).
+    pub directory: PathBuf,
+    /// The files of the `train` split.
+    #[serde(default)]
+    pub train: Vec<String>,
+    /// The files of the `val_unseen` split.
+    #[serde(default)]
+    pub val_unseen: Vec<String>,
+    /// Which axis of the files points up: `y` (glTF's convention, the default) or `z`
+    /// (Matterport3D's GLBs).
+    #[serde(default)]
+    pub up_axis: UpAxis,
+}
+
+impl SceneFilesConfig {
+    /// Checks the names: each split needed has a file, every name is a relative path to a
+    /// `.glb` or `.gltf` file, and no file is listed twice.
+    fn validate(&self, needed_splits: &[SceneSplit]) -> Result<(), ConfigError> {
+        let mut checks = ConfigChecks::default();
+        let mut seen = HashSet::new();
+        for (split, key, files) in [
+            (SceneSplit::Train, "train", &self.train),
+            (SceneSplit::ValUnseen, "val_unseen", &self.val_unseen),
+        ] {
+            checks.require(
+                key,
+                !needed_splits.contains(&split) || !files.is_empty(),
+                "at least one scene file for a split the scenario uses",
+            );
+            for (index, file) in files.iter().enumerate() {
+                let path = std::path::Path::new(file);
+                let is_gltf = path
+                    .extension()
+                    .is_some_and(|extension| extension == "glb" || extension == "gltf");
+                checks.require(
+                    &format!("{key}[{index}]"),
+                    is_gltf && path.is_relative() && !file.contains('\\'),
+                    &format!(
+                        "a path to a .glb or .gltf file relative to the directory, with / \
+                         between folders, found `{file}`"
+                    ),
+                );
+                checks.require(
+                    &format!("{key}[{index}]"),
+                    seen.insert(file.as_str()),
+                    &format!("each file listed once, found `{file}` again"),
+                );
+            }
+        }
+        checks.finish()
+    }
+
+    /// The files as scene sources, train files first.
+    fn sources(&self) -> Vec<GltfScene> {
+        [
+            (SceneSplit::Train, &self.train),
+            (SceneSplit::ValUnseen, &self.val_unseen),
+        ]
+        .into_iter()
+        .flat_map(|(split, files)| {
+            files.iter().map(move |file| GltfScene {
+                path: self.directory.join(file),
+                name: file.clone(),
+                split,
+                up_axis: self.up_axis,
+            })
+        })
+        .collect()
     }
 }
 
@@ -36,6 +119,10 @@ impl WorldConfig {
     /// failure gives the key (relative to the table) and what was expected.
     pub fn validate(&self, needed_splits: &[SceneSplit]) -> Result<(), ConfigError> {
         let mut checks = ConfigChecks::default();
+        if let Some(files) = &self.scene_files {
+            checks.nested("scene_files", files.validate(needed_splits));
+            return checks.finish();
+        }
         for (split, key, scenes) in [
             (SceneSplit::Train, "train_scenes", self.train_scenes),
             (
@@ -113,6 +200,22 @@ impl SceneLibrary {
             .map(|house| Box::new(house) as Box<dyn SceneSource>)
             .collect();
         Self::load(&sources).expect("procedural houses always load and have distinct names")
+    }
+
+    /// The scenes of a world: its scene files, or else its procedural houses. Fails when a file
+    /// cannot be read or used, with an error naming it.
+    pub fn build(config: &WorldConfig, world_seed: u64) -> Result<SceneLibrary, SceneError> {
+        match &config.scene_files {
+            Some(files) => {
+                let sources: Vec<Box<dyn SceneSource>> = files
+                    .sources()
+                    .into_iter()
+                    .map(|scene| Box::new(scene) as Box<dyn SceneSource>)
+                    .collect();
+                Self::load(&sources)
+            }
+            None => Ok(Self::generate(config, world_seed)),
+        }
     }
 
     /// Loads every source in parallel, keeping their order. Fails with the first failing

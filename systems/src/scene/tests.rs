@@ -2,7 +2,8 @@ use std::time::Instant;
 
 use glam::{Vec2, Vec3, Vec3Swizzles};
 use vxn_components::{
-    ObjectCategory, ObjectInstance, RoomType, Scene, SceneSplit, SemanticClass, TriangleLabel,
+    ConfigError, ObjectCategory, ObjectInstance, RoomType, Scene, SceneSplit, SemanticClass,
+    TriangleLabel,
 };
 
 use rand::SeedableRng;
@@ -610,7 +611,7 @@ fn library_orders_names_and_seeds_scenes_whatever_the_thread_count() {
     let config = WorldConfig {
         train_scenes: 3,
         val_unseen_scenes: 2,
-        house: HouseConfig::default(),
+        ..WorldConfig::default()
     };
     let library = SceneLibrary::generate(&config, 42);
     let names: Vec<&str> = library
@@ -663,10 +664,9 @@ fn library_rejects_duplicate_names_and_reports_failing_sources() {
     struct Broken;
     impl SceneSource for Broken {
         fn load(&self) -> Result<Scene, SceneError> {
-            Err(SceneError::Load {
-                origin: "broken.glb".to_owned(),
-                reason: "truncated file".into(),
-            })
+            Err(SceneError::File(
+                ConfigError::whole("truncated file").in_file("broken.glb", None),
+            ))
         }
     }
     let house = |name: &str| {
