@@ -29,7 +29,9 @@ fn wgpu_renderer(criterion: &mut Criterion) {
         SceneSplit::Train,
         1,
     );
-    renderer.load_scenes(std::slice::from_ref(&scene));
+    renderer
+        .load_scenes(std::slice::from_ref(&scene))
+        .expect("the benchmark house has no textures");
     let body = AgentBody::default();
     let grid = NavigationGrid::from_scene(&scene, &body, &NavigationConfig::default())
         .expect("the default navigation settings are valid");

@@ -25,13 +25,14 @@ pub enum ObservationRenderer {
 impl ObservationRenderer {
     /// Prepares `scenes` (scene `s` is scene id `s`) for `backend`: builds their raycasters on
     /// the CPU, or opens a GPU adapter and uploads them. Fails when the wgpu backend finds no
-    /// adapter, with a message suggesting `backend = "cpu"`.
+    /// adapter, or the scenes' textures do not fit on it, with a message suggesting
+    /// `backend = "cpu"`.
     pub fn new(backend: RenderBackend, scenes: &[Scene]) -> Result<Self, RenderError> {
         Ok(match backend {
             RenderBackend::Cpu => Self::Cpu(scenes.par_iter().map(SceneRaycaster::new).collect()),
             RenderBackend::Wgpu => {
                 let mut renderer = WgpuRenderer::new()?;
-                renderer.load_scenes(scenes);
+                renderer.load_scenes(scenes)?;
                 Self::Wgpu(Box::new(renderer))
             }
         })

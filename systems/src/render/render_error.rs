@@ -32,6 +32,20 @@ pub enum RenderError {
         /// The adapter's name.
         adapter: String,
     },
+    /// The textures of the scenes to load do not fit in one storage buffer of the adapter.
+    #[error(
+        "the scenes' textures take {bytes} bytes as the wgpu renderer stores them (4 per texel), \
+         more than the {limit} bytes adapter {adapter} binds in one storage buffer; use smaller \
+         textures or fewer scenes, or set backend = \"cpu\""
+    )]
+    TexturesTooLarge {
+        /// Bytes the texels of all scenes take.
+        bytes: u64,
+        /// The most the adapter allows, bytes.
+        limit: u64,
+        /// The adapter's name.
+        adapter: String,
+    },
     /// The GPU ran out of memory or failed while rendering or reading back a batch.
     #[error("the wgpu renderer failed on adapter {adapter}: {details}")]
     Gpu {

@@ -1,7 +1,7 @@
 use std::sync::LazyLock;
 
 use glam::{Vec2, Vec3};
-use vxn_components::{Pattern, Scene};
+use vxn_components::{Pattern, Scene, Texture, TextureId};
 
 /// Ambient light: what a surface turned away from the directional light receives.
 const AMBIENT_LIGHT: f32 = 0.45;
@@ -38,6 +38,19 @@ static SRGB_TABLE: LazyLock<[u8; SRGB_TABLE_SIZE]> = LazyLock::new(|| {
     })
 });
 
+/// The linear intensity of every 8-bit sRGB level, by the sRGB decoding function (IEC 61966-2-1).
+static SRGB_DECODING_TABLE: LazyLock<[f32; 256]> = LazyLock::new(|| {
+    std::array::from_fn(|level| {
+        let encoded = level as f64 / 255.0;
+        let linear = if encoded <= 0.040_45 {
+            encoded / 12.92
+        } else {
+            ((encoded + 0.055) / 1.055).powf(2.4)
+        };
+        linear as f32
+    })
+});
+
 /// Adding this to a float in [0, 2²³) leaves the nearest integer in its mantissa's low bits.
 const ROUNDING_OFFSET: f32 = 8_388_608.0;
 
@@ -50,12 +63,103 @@ fn encode_srgb(table: &[u8; SRGB_TABLE_SIZE], linear: f32) -> u8 {
     table[(scaled.to_bits() & (SRGB_TABLE_SIZE as u32 - 1)) as usize]
 }
 
-/// How the albedo of a surface varies: with the pattern's world coordinates along two axes.
+/// How the albedo of a surface varies: with the pattern's world coordinates along two axes, or
+/// with the colour of a texture at the surface's texture coordinates.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) enum SurfacePattern {
     Solid,
-    Stripes { inverse_period: f32, dark: f32 },
-    Checker { inverse_period: f32, dark: f32 },
+    Stripes {
+        inverse_period: f32,
+        dark: f32,
+    },
+    Checker {
+        inverse_period: f32,
+        dark: f32,
+    },
+    /// The albedo times the texture colour of [`SurfaceShader::texture_mappings`]`[mapping]`.
+    Texture {
+        mapping: u32,
+    },
+}
+
+/// How points on a textured triangle map to texture coordinates: the corners' coordinates
+/// interpolated by the point's barycentric weights, which is an affine function of the point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct TextureMapping {
+    /// The index of the triangle's texture in [`Scene::textures`].
+    pub texture: TextureId,
+    /// The triangle's first corner and its texture coordinates.
+    corner: Vec3,
+    corner_coordinates: Vec2,
+    /// The gradients of the two texture coordinates along the triangle's plane.
+    u_gradient: Vec3,
+    v_gradient: Vec3,
+}
+
+impl TextureMapping {
+    /// The mapping of the triangle `corners` with texture coordinates `coordinates` at them.
+    fn new(texture: TextureId, corners: [Vec3; 3], coordinates: [Vec2; 3]) -> Self {
+        let (first_edge, second_edge) = (corners[1] - corners[0], corners[2] - corners[0]);
+        let normal = first_edge.cross(second_edge);
+        let normal_squared = normal.length_squared();
+        // The dual basis of the two edges in the plane: `(point − corner) · first_dual` is the
+        // barycentric weight of the second corner, and with `second_dual` that of the third.
+        // A degenerate triangle (never hit) gets a constant mapping.
+        let (first_dual, second_dual) = if normal_squared > 0.0 {
+            (
+                second_edge.cross(normal) / normal_squared,
+                normal.cross(first_edge) / normal_squared,
+            )
+        } else {
+            (Vec3::ZERO, Vec3::ZERO)
+        };
+        let (first_step, second_step) = (
+            coordinates[1] - coordinates[0],
+            coordinates[2] - coordinates[0],
+        );
+        Self {
+            texture,
+            corner: corners[0],
+            corner_coordinates: coordinates[0],
+            u_gradient: first_dual * first_step.x + second_dual * second_step.x,
+            v_gradient: first_dual * first_step.y + second_dual * second_step.y,
+        }
+    }
+
+    /// The texture coordinates at `point` on the triangle.
+    #[inline(always)]
+    fn coordinates(&self, point: Vec3) -> Vec2 {
+        let offset = point - self.corner;
+        self.corner_coordinates
+            + Vec2::new(offset.dot(self.u_gradient), offset.dot(self.v_gradient))
+    }
+}
+
+/// The linear colour of `texture` at texture coordinates `coordinates`: coordinates wrap into
+/// [0, 1), and the texel the point falls in is decoded from sRGB. This is nearest-texel sampling
+/// with glTF's default `REPEAT` wrapping; glTF stores base-colour textures sRGB-encoded (glTF 2.0
+/// specification, <https://registry.khronos.org/glTF/specs/2.0/glTF-2.0.html>, materials and
+/// samplers).
+#[inline(always)]
+fn sample_texture(texture: &Texture, decoding: &[f32; 256], coordinates: Vec2) -> Vec3 {
+    let wrapped = coordinates - coordinates.floor();
+    // Float-to-integer casts saturate, and `min` keeps a wrapped coordinate that rounded up to
+    // 1 on the last texel.
+    let column = ((wrapped.x * texture.width as f32) as u32).min(texture.width - 1);
+    let row = ((wrapped.y * texture.height as f32) as u32).min(texture.height - 1);
+    let texel = texture.texels[row as usize * texture.width as usize + column as usize];
+    Vec3::from(texel.map(|level| decoding[level as usize]))
+}
+
+/// Whether triangles of `scene` with `Pattern::Texture { texture }` can be textured: the texture
+/// exists, has texels, as many as its size says, and the mesh has texture coordinates. Others
+/// are shaded as solid, by both renderers.
+pub(super) fn texture_is_usable(scene: &Scene, texture: TextureId) -> bool {
+    scene.textures.get(texture as usize).is_some_and(|image| {
+        image.width > 0
+            && image.height > 0
+            && image.texels.len() as u64 == u64::from(image.width) * u64::from(image.height)
+    }) && scene.mesh.texture_coordinates.len() == scene.mesh.positions.len()
 }
 
 /// Everything needed to shade a hit on one triangle.
@@ -77,20 +181,26 @@ pub(super) struct TriangleSurface {
     pub room_light: Option<Vec3>,
 }
 
-/// Shades hits deterministically: material albedo times its stripes or checkerboard, times
-/// ambient plus Lambertian directional light on the side the camera sees, optionally times the
-/// falloff of the room's ceiling light; then encodes to sRGB.
+/// Shades hits deterministically: material albedo times its stripes, checkerboard or texture
+/// colour, times ambient plus Lambertian directional light on the side the camera sees,
+/// optionally times the falloff of the room's ceiling light; then encodes to sRGB.
 #[derive(Clone, Debug)]
 pub(crate) struct SurfaceShader {
     /// One surface per triangle, in the hierarchy's leaf order.
     pub(super) surfaces: Vec<TriangleSurface>,
+    /// The texture mappings of the textured triangles, in the order of their surfaces.
+    pub(super) texture_mappings: Vec<TextureMapping>,
+    /// The scene's textures.
+    textures: Vec<Texture>,
     srgb_table: &'static [u8; SRGB_TABLE_SIZE],
+    srgb_decoding_table: &'static [f32; 256],
 }
 
 impl SurfaceShader {
     /// Prepares the surfaces of `scene`'s triangles, listed by mesh index in `leaf_order`.
     pub fn new(scene: &Scene, leaf_order: &[u32]) -> Self {
         let toward_light = TOWARD_LIGHT.normalize();
+        let mut texture_mappings = Vec::new();
         let surfaces = leaf_order
             .iter()
             .map(|&mesh_index| {
@@ -112,6 +222,15 @@ impl SurfaceShader {
                         SurfacePattern::Checker {
                             inverse_period: period.recip(),
                             dark: 1.0 - contrast.clamp(0.0, 1.0),
+                        }
+                    }
+                    Some(Pattern::Texture { texture }) if texture_is_usable(scene, texture) => {
+                        let vertices = scene.mesh.triangles[mesh_index as usize];
+                        let coordinates =
+                            vertices.map(|vertex| scene.mesh.texture_coordinates[vertex as usize]);
+                        texture_mappings.push(TextureMapping::new(texture, corners, coordinates));
+                        SurfacePattern::Texture {
+                            mapping: texture_mappings.len() as u32 - 1,
                         }
                     }
                     _ => SurfacePattern::Solid,
@@ -141,13 +260,23 @@ impl SurfaceShader {
             .collect();
         Self {
             surfaces,
+            texture_mappings,
+            textures: scene.textures.clone(),
             srgb_table: &SRGB_TABLE,
+            srgb_decoding_table: &SRGB_DECODING_TABLE,
         }
     }
 
     /// Bytes of memory the shader holds.
     pub fn memory_bytes(&self) -> usize {
+        let texels: usize = self
+            .textures
+            .iter()
+            .map(|texture| texture.texels.len())
+            .sum();
         self.surfaces.len() * size_of::<TriangleSurface>()
+            + self.texture_mappings.len() * size_of::<TextureMapping>()
+            + texels * size_of::<[u8; 3]>()
     }
 
     /// The sRGB colour of a hit on leaf-order triangle `triangle` at `point`, seen from
@@ -173,7 +302,19 @@ impl SurfaceShader {
                 point.distance_squared(light) * (ROOM_LIGHT_RADIUS * ROOM_LIGHT_RADIUS).recip();
             brightness *= ROOM_LIGHT_BASE + ROOM_LIGHT_PEAK / (1.0 + falloff);
         }
-        let linear = surface.albedo * brightness;
+        let albedo = match surface.pattern {
+            SurfacePattern::Texture { mapping } => {
+                let mapping = &self.texture_mappings[mapping as usize];
+                surface.albedo
+                    * sample_texture(
+                        &self.textures[mapping.texture as usize],
+                        self.srgb_decoding_table,
+                        mapping.coordinates(point),
+                    )
+            }
+            _ => surface.albedo,
+        };
+        let linear = albedo * brightness;
         [
             encode_srgb(self.srgb_table, linear.x),
             encode_srgb(self.srgb_table, linear.y),
@@ -184,13 +325,13 @@ impl SurfaceShader {
 
 impl TriangleSurface {
     /// The albedo factor of the pattern at `point`: 1 on light stripes or squares, `dark` on
-    /// dark ones.
+    /// dark ones, 1 on textures (whose colour the shader multiplies in).
     #[inline(always)]
     fn pattern_factor(&self, point: Vec3) -> f32 {
         let [first, second] = self.pattern_axes;
         let band = |axis: usize, inverse_period: f32| (point[axis] * inverse_period).floor() as i64;
         match self.pattern {
-            SurfacePattern::Solid => 1.0,
+            SurfacePattern::Solid | SurfacePattern::Texture { .. } => 1.0,
             SurfacePattern::Stripes {
                 inverse_period,
                 dark,

@@ -4,8 +4,8 @@ use rand_pcg::Pcg64Mcg;
 use serde::Deserialize;
 use serde::de::IntoDeserializer;
 use vxn_components::{
-    Material, Pattern, Rect, SUB_VIEW_COUNT, Scene, SceneSplit, SemanticClass, TriangleLabel,
-    TriangleMesh, forward_of,
+    Material, Pattern, Rect, SUB_VIEW_COUNT, Scene, SceneSplit, SemanticClass, Texture,
+    TriangleLabel, TriangleMesh, forward_of,
 };
 
 use super::camera::ViewCamera;
@@ -40,7 +40,7 @@ fn add_quad(mesh: &mut TriangleMesh, corners: [Vec3; 4], material: u16) {
 }
 
 /// Adds the six outward faces of an axis-aligned box.
-fn add_box(mesh: &mut TriangleMesh, min: Vec3, max: Vec3, material: u16) {
+pub(super) fn add_box(mesh: &mut TriangleMesh, min: Vec3, max: Vec3, material: u16) {
     let corner = |x: bool, y: bool, z: bool| {
         Vec3::new(
             if x { max.x } else { min.x },
@@ -92,7 +92,7 @@ fn add_box(mesh: &mut TriangleMesh, min: Vec3, max: Vec3, material: u16) {
 }
 
 /// A scene of hand-made geometry, without rooms (so without ceiling lights).
-fn geometry_scene(mesh: TriangleMesh, materials: Vec<Material>) -> Scene {
+pub(super) fn geometry_scene(mesh: TriangleMesh, materials: Vec<Material>) -> Scene {
     Scene {
         name: "test".into(),
         split: SceneSplit::Train,
@@ -108,10 +108,11 @@ fn geometry_scene(mesh: TriangleMesh, materials: Vec<Material>) -> Scene {
     }
 }
 
-/// A wall facing +z at `z = -distance`, far wider than any field of view sees.
-fn wall_scene(distance: f32, albedo: [f32; 3]) -> Scene {
+/// A square wall of material 0 facing +z at `z = −distance`, `2 · half` wide, its corners from
+/// the bottom left, counter-clockwise.
+fn wall_mesh(distance: f32, half: f32) -> TriangleMesh {
     let mut mesh = TriangleMesh::default();
-    let (z, half) = (-distance, 1000.0);
+    let z = -distance;
     add_quad(
         &mut mesh,
         [
@@ -122,7 +123,71 @@ fn wall_scene(distance: f32, albedo: [f32; 3]) -> Scene {
         ],
         0,
     );
-    geometry_scene(mesh, vec![material("wall", albedo, Pattern::Solid)])
+    mesh
+}
+
+/// A wall facing +z at `z = -distance`, far wider than any field of view sees.
+fn wall_scene(distance: f32, albedo: [f32; 3]) -> Scene {
+    geometry_scene(
+        wall_mesh(distance, 1000.0),
+        vec![material("wall", albedo, Pattern::Solid)],
+    )
+}
+
+/// The texture coordinates of the corners of a quad added by [`add_quad`] that map a texture
+/// once over it, upright when the quad's first corner is its bottom left (glTF's (0, 0) is the
+/// image's top-left corner).
+pub(super) const QUAD_TEXTURE_COORDINATES: [Vec2; 4] = [
+    Vec2::new(0.0, 1.0),
+    Vec2::new(1.0, 1.0),
+    Vec2::new(1.0, 0.0),
+    Vec2::new(0.0, 0.0),
+];
+
+/// Gives every quad of a mesh built by [`add_quad`] the texture coordinates
+/// `offset + repeats · QUAD_TEXTURE_COORDINATES`, so that each maps its texture `repeats` times
+/// along both axes.
+pub(super) fn map_quads(mesh: &mut TriangleMesh, repeats: f32, offset: Vec2) {
+    mesh.texture_coordinates = (0..mesh.positions.len())
+        .map(|vertex| offset + repeats * QUAD_TEXTURE_COORDINATES[vertex % 4])
+        .collect();
+}
+
+/// A material of albedo `albedo` textured with texture 0.
+pub(super) fn textured_material(albedo: [f32; 3]) -> Material {
+    material("textured", albedo, Pattern::Texture { texture: 0 })
+}
+
+/// A wall facing +z at `z = −distance`, as wide and high as a 90° view sees from the origin,
+/// with `texture` mapped `repeats` times over it from texture coordinates `offset` at its
+/// top-left corner.
+fn textured_wall_scene(
+    distance: f32,
+    albedo: [f32; 3],
+    texture: Texture,
+    repeats: f32,
+    offset: Vec2,
+) -> Scene {
+    let mut mesh = wall_mesh(distance, distance);
+    map_quads(&mut mesh, repeats, offset);
+    Scene {
+        textures: vec![texture],
+        ..geometry_scene(mesh, vec![textured_material(albedo)])
+    }
+}
+
+/// A 2 × 2 texture of four distinct colours, row-major from the top-left.
+fn four_colour_texture() -> Texture {
+    Texture {
+        width: 2,
+        height: 2,
+        texels: vec![
+            [240, 100, 100],
+            [100, 240, 100],
+            [100, 100, 240],
+            [230, 230, 120],
+        ],
+    }
 }
 
 fn house(seed: u64) -> Scene {
@@ -331,6 +396,134 @@ fn checkerboard_squares_alternate_in_world_coordinates() {
     );
     assert_eq!(shade(1.5, 1.5), shade(0.5, 0.5));
     assert_eq!(shade(-0.5, 0.5), shade(1.5, 0.5));
+}
+
+#[test]
+fn each_quadrant_of_a_wall_shows_its_texel_times_the_albedo_and_the_light() {
+    let (distance, albedo) = (1.5, [0.9, 0.8, 0.7]);
+    let texture = four_colour_texture();
+    let scene = textured_wall_scene(distance, albedo, texture.clone(), 1.0, Vec2::ZERO);
+    let config = RenderConfig {
+        rgb_resolution: 16,
+        depth_resolution: 16,
+        ..RenderConfig::default()
+    };
+    let camera = camera_at_origin(0.0);
+    let image = render_view(&SceneRaycaster::new(&scene), &camera, 0, &config, 0, 0);
+    let half = 8;
+    // The texture colour multiplies the albedo: a solid wall of that product looks the same.
+    let solid_views: Vec<ViewImage> = texture
+        .texels
+        .iter()
+        .map(|texel| {
+            let product =
+                std::array::from_fn(|channel| albedo[channel] * decode_srgb(texel[channel]) as f32);
+            let solid = wall_scene(distance, product);
+            render_view(&SceneRaycaster::new(&solid), &camera, 0, &config, 0, 0)
+        })
+        .collect();
+    let mut brightness = Vec::new();
+    for (pixel, colour) in image.rgb.chunks_exact(3).enumerate() {
+        let (row, column) = (pixel / 16, pixel % 16);
+        let quadrant = usize::from(row >= half) * 2 + usize::from(column >= half);
+        assert_eq!(
+            colour,
+            &solid_views[quadrant].rgb[3 * pixel..3 * pixel + 3],
+            "pixel ({row}, {column})"
+        );
+        // Independently of the shader: the linear colour over albedo times decoded texel is
+        // the light, the same in every channel and quadrant.
+        for channel in 0..3 {
+            let expected =
+                f64::from(albedo[channel]) * decode_srgb(texture.texels[quadrant][channel]);
+            brightness.push(decode_srgb(colour[channel]) / expected);
+        }
+    }
+    let (low, high) = brightness
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(low, high), &value| {
+            (low.min(value), high.max(value))
+        });
+    assert!(
+        high / low < 1.06 && low > 0.4 && high < 1.0,
+        "light between {low} and {high}"
+    );
+}
+
+#[test]
+fn texture_coordinates_wrap_outside_the_unit_square() {
+    let texture = four_colour_texture();
+    // The texture repeats twice across the 3 m wall: u = (x + 1.5) / 1.5, v = (1.5 − y) / 1.5.
+    let scene = textured_wall_scene(1.5, [0.8; 3], texture.clone(), 2.0, Vec2::ZERO);
+    let raycaster = SceneRaycaster::new(&scene);
+    let viewpoint = Vec3::ZERO;
+    let shade_at = |u: f32, v: f32| {
+        let point = Vec3::new(1.5 * u - 1.5, 1.5 - 1.5 * v, -1.5);
+        raycaster.shader.shade(0, point, viewpoint, false)
+    };
+    for v in [0.25, 0.75] {
+        assert_eq!(shade_at(1.25, v), shade_at(0.25, v), "v = {v}");
+        assert_eq!(shade_at(-0.75, v), shade_at(0.25, v), "v = {v}");
+        assert_eq!(shade_at(1.75, v), shade_at(0.75, v), "v = {v}");
+        assert_ne!(shade_at(0.25, v), shade_at(0.75, v), "v = {v}");
+    }
+    assert_eq!(shade_at(0.25, 1.25), shade_at(0.25, 0.25));
+    assert_ne!(shade_at(0.25, 0.25), shade_at(0.25, 0.75));
+    // Shifting every texture coordinate by whole repeats changes no pixel.
+    let config = RenderConfig {
+        rgb_resolution: 16,
+        depth_resolution: 16,
+        ..RenderConfig::default()
+    };
+    let render = |offset: Vec2| {
+        let shifted = textured_wall_scene(1.5, [0.8; 3], texture.clone(), 2.0, offset);
+        render_view(
+            &SceneRaycaster::new(&shifted),
+            &camera_at_origin(0.0),
+            0,
+            &config,
+            0,
+            0,
+        )
+    };
+    let unshifted = render(Vec2::ZERO);
+    assert_eq!(render(Vec2::new(1.0, -3.0)).rgb, unshifted.rgb);
+    assert_eq!(render(Vec2::new(-2.0, 5.0)).rgb, unshifted.rgb);
+}
+
+#[test]
+fn textures_that_do_not_match_their_size_or_mesh_shade_as_solid() {
+    let solid = render_view(
+        &SceneRaycaster::new(&wall_scene(1.5, [0.8; 3])),
+        &camera_at_origin(0.0),
+        0,
+        &RenderConfig::default(),
+        0,
+        0,
+    );
+    let mut too_few_texels = four_colour_texture();
+    too_few_texels.texels.pop();
+    let mut no_coordinates =
+        textured_wall_scene(1.5, [0.8; 3], four_colour_texture(), 1.0, Vec2::ZERO);
+    no_coordinates.mesh.texture_coordinates.clear();
+    let mut missing_texture =
+        textured_wall_scene(1.5, [0.8; 3], four_colour_texture(), 1.0, Vec2::ZERO);
+    missing_texture.textures.clear();
+    for scene in [
+        textured_wall_scene(1.5, [0.8; 3], too_few_texels, 1.0, Vec2::ZERO),
+        no_coordinates,
+        missing_texture,
+    ] {
+        let image = render_view(
+            &SceneRaycaster::new(&scene),
+            &camera_at_origin(0.0),
+            0,
+            &RenderConfig::default(),
+            0,
+            0,
+        );
+        assert_eq!(image.rgb, solid.rgb);
+    }
 }
 
 #[test]

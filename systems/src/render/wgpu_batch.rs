@@ -207,6 +207,14 @@ impl Batch {
                     binding: 2,
                     resource: parameters.as_entire_binding(),
                 },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: scenes.textures.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: scenes.texels.as_entire_binding(),
+                },
             ],
         });
         let passes = shape

@@ -29,7 +29,8 @@ impl RasterOutputs {
 /// the compute pipelines that pack atlases into the observation layout.
 #[derive(Debug)]
 pub(super) struct Pipelines {
-    /// Layout of the raster pipelines' bind group: views, surfaces, parameters.
+    /// Layout of the raster pipelines' bind group: views, surfaces, parameters, texture
+    /// records, texels.
     pub raster_layout: wgpu::BindGroupLayout,
     colour_and_depth: wgpu::RenderPipeline,
     colour: wgpu::RenderPipeline,
@@ -73,6 +74,8 @@ impl Pipelines {
                     },
                     count: None,
                 },
+                storage(3, wgpu::ShaderStages::FRAGMENT),
+                storage(4, wgpu::ShaderStages::FRAGMENT),
             ],
         });
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -108,7 +111,9 @@ impl Pipelines {
                     buffers: &[Some(wgpu::VertexBufferLayout {
                         array_stride: size_of::<GpuVertex>() as u64,
                         step_mode: wgpu::VertexStepMode::Vertex,
-                        attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Uint32],
+                        attributes: &wgpu::vertex_attr_array![
+                            0 => Float32x3, 1 => Uint32, 2 => Float32x2
+                        ],
                     })],
                 },
                 primitive: wgpu::PrimitiveState {

@@ -1,8 +1,9 @@
 // Rasterises sub-views of a batch: each draw renders the whole scene into one atlas tile for one
 // view (the instance index is the view's index in the batch), writing 8-bit sRGB colour and the
 // depth along the view's optical axis. The shading follows the CPU renderer's model exactly
-// (surface_shader.rs): albedo times the stripes or checkerboard pattern in world coordinates,
-// times ambient plus Lambertian directional light on the side the camera sees, optionally times
+// (surface_shader.rs): albedo times the stripes or checkerboard pattern in world coordinates or
+// times the colour of the nearest texel of a texture at the interpolated texture coordinates
+// (wrapping, decoded from sRGB), times ambient plus Lambertian directional light on the side the camera sees, optionally times
 // the falloff of the ceiling light of the room the surface faces, then sRGB encoding.
 
 // One sub-view's camera: origin and orthonormal basis (the w components are unused).
@@ -21,13 +22,23 @@ struct Surface {
     light_front: f32,
     room_light: vec3<f32>,
     light_back: f32,
-    // 0: solid, 1: stripes, 2: checkerboard.
+    // 0: solid, 1: stripes, 2: checkerboard, 3: texture.
     pattern: u32,
     first_axis: u32,
     second_axis: u32,
     has_room_light: u32,
     inverse_period: f32,
     dark: f32,
+    // The surface's index in `textures` when the pattern is a texture.
+    texture: u32,
+}
+
+// Where a texture's texels start in `texels` (row-major from the top-left, packed
+// r | g << 8 | b << 16, sRGB) and its size.
+struct TextureRecord {
+    offset: u32,
+    width: u32,
+    height: u32,
 }
 
 // Settings shared by every view of a batch.
@@ -45,6 +56,8 @@ struct Parameters {
 @group(0) @binding(0) var<storage, read> views: array<View>;
 @group(0) @binding(1) var<storage, read> surfaces: array<Surface>;
 @group(0) @binding(2) var<uniform> parameters: Parameters;
+@group(0) @binding(3) var<storage, read> textures: array<TextureRecord>;
+@group(0) @binding(4) var<storage, read> texels: array<u32>;
 
 struct Fragment {
     @builtin(position) clip: vec4<f32>,
@@ -52,6 +65,7 @@ struct Fragment {
     @location(1) depth: f32,
     @location(2) @interpolate(flat) triangle: u32,
     @location(3) @interpolate(flat) view: u32,
+    @location(4) texture_coordinates: vec2<f32>,
 }
 
 // Projects a corner into the view's tile. The image-plane point (x, y) of a point at depth z is
@@ -62,6 +76,7 @@ struct Fragment {
 fn vertex_main(
     @location(0) position: vec3<f32>,
     @location(1) triangle: u32,
+    @location(2) texture_coordinates: vec2<f32>,
     @builtin(instance_index) view: u32,
 ) -> Fragment {
     let camera = views[view];
@@ -75,6 +90,7 @@ fn vertex_main(
     fragment.depth = depth;
     fragment.triangle = triangle;
     fragment.view = view;
+    fragment.texture_coordinates = texture_coordinates;
     return fragment;
 }
 
@@ -93,6 +109,23 @@ fn pattern_factor(surface: Surface, point: vec3<f32>) -> f32 {
             + band(point, surface.second_axis, surface.inverse_period)) & 1;
     }
     return select(1.0, surface.dark, parity == 1);
+}
+
+// The linear intensities of sRGB-encoded values in [0, 1].
+fn decode_srgb(encoded: vec3<f32>) -> vec3<f32> {
+    let curve = pow((encoded + 0.055) / 1.055, vec3<f32>(2.4));
+    return select(curve, encoded / 12.92, encoded <= vec3<f32>(0.04045));
+}
+
+// The linear colour of texture `index` at texture coordinates `coordinates`: they wrap into
+// [0, 1), and the texel they fall in is decoded from sRGB.
+fn texture_colour(index: u32, coordinates: vec2<f32>) -> vec3<f32> {
+    let texture = textures[index];
+    let wrapped = coordinates - floor(coordinates);
+    let column = min(u32(wrapped.x * f32(texture.width)), texture.width - 1u);
+    let row = min(u32(wrapped.y * f32(texture.height)), texture.height - 1u);
+    let texel = texels[texture.offset + row * texture.width + column];
+    return decode_srgb(unpack4x8unorm(texel).rgb);
 }
 
 // The sRGB encoding of linear intensities, clamped to [0, 1].
@@ -114,7 +147,11 @@ fn shade(fragment: Fragment) -> vec4<f32> {
         let falloff = dot(to_light, to_light) * parameters.inverse_room_light_radius_squared;
         brightness *= parameters.room_light_base + parameters.room_light_peak / (1.0 + falloff);
     }
-    return vec4<f32>(encode_srgb(surface.albedo * brightness), 1.0);
+    var albedo = surface.albedo;
+    if surface.pattern == 3u {
+        albedo *= texture_colour(surface.texture, fragment.texture_coordinates);
+    }
+    return vec4<f32>(encode_srgb(albedo * brightness), 1.0);
 }
 
 struct ColourAndDepth {

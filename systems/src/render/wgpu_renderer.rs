@@ -65,7 +65,7 @@ pub struct WgpuStats {
 /// edges.
 ///
 /// Created once, headless (no window or surface). [`WgpuRenderer::load_scenes`] uploads every
-/// scene's triangles once. Each [`WgpuRenderer::render_panoramas`] call then renders the 12
+/// scene's triangles and textures once. Each [`WgpuRenderer::render_panoramas`] call then renders the 12
 /// sub-views of all agents in one command submission: the views are tiles of atlas textures
 /// (as many views per atlas as fit in 4096² texels; more views take more atlases, rendered in
 /// turn within the same submission), each drawn by one draw of its scene with its camera taken
@@ -80,6 +80,9 @@ pub struct WgpuRenderer {
     queue: wgpu::Queue,
     adapter_name: String,
     pub(super) limits: BatchLimits,
+    /// The most bytes the texels of all loaded scenes may take: the largest storage buffer
+    /// binding, below 4 GiB so that texel offsets fit in 32 bits.
+    pub(super) max_texel_bytes: u64,
     pipelines: Pipelines,
     pub(super) scenes: GpuScenes,
     parameters: wgpu::Buffer,
@@ -123,8 +126,9 @@ impl WgpuRenderer {
             max_side: device_limits.max_texture_dimension_2d.min(MAX_ATLAS_SIDE),
             max_pixels: MAX_ATLAS_PIXELS.min(largest_binding / 4),
         };
+        let max_texel_bytes = largest_binding.min(u64::from(u32::MAX));
         let pipelines = Pipelines::new(&device);
-        let scenes = GpuScenes::upload(&device, &[]);
+        let scenes = GpuScenes::upload(&device, &[], max_texel_bytes, &adapter_name)?;
         let parameters = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("parameters"),
             size: size_of::<GpuParameters>() as u64,
@@ -136,6 +140,7 @@ impl WgpuRenderer {
             queue,
             adapter_name,
             limits,
+            max_texel_bytes,
             pipelines,
             scenes,
             parameters,
@@ -151,12 +156,19 @@ impl WgpuRenderer {
         &self.adapter_name
     }
 
-    /// Uploads the triangles and shading data of `scenes`, replacing those loaded before:
-    /// cameras in scene `s` see `scenes[s]`.
-    pub fn load_scenes(&mut self, scenes: &[Scene]) {
-        self.scenes = GpuScenes::upload(&self.device, scenes);
+    /// Uploads the triangles, shading data and textures of `scenes`, replacing those loaded
+    /// before: cameras in scene `s` see `scenes[s]`. Fails, keeping the scenes loaded before,
+    /// when the scenes' textures together do not fit in one storage buffer of the adapter.
+    pub fn load_scenes(&mut self, scenes: &[Scene]) -> Result<(), RenderError> {
+        self.scenes = GpuScenes::upload(
+            &self.device,
+            scenes,
+            self.max_texel_bytes,
+            &self.adapter_name,
+        )?;
         self.panorama_batch = None;
         self.single_view_batch = None;
+        Ok(())
     }
 
     /// Scenes loaded.

@@ -7,15 +7,28 @@ use vxn_components::Scene;
 use wgpu::util::DeviceExt;
 
 use super::camera::ViewCamera;
+use super::render_error::RenderError;
 use super::surface_shader::{SurfacePattern, SurfaceShader, TriangleSurface};
 
-/// One corner of a triangle in the GPU's vertex buffer: its position and the triangle's index
-/// in the surface buffer. Triangles are unindexed, three consecutive vertices each.
+/// One corner of a triangle in the GPU's vertex buffer: its position, the triangle's index in
+/// the surface buffer and the corner's texture coordinates ((0, 0) in meshes without any).
+/// Triangles are unindexed, three consecutive vertices each.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
 pub(super) struct GpuVertex {
     pub position: [f32; 3],
     pub triangle: u32,
+    pub texture_coordinates: [f32; 2],
+}
+
+/// Where one texture's texels start in the texel buffer and its size, as the raster shader's
+/// `TextureRecord` reads it.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+struct GpuTexture {
+    offset: u32,
+    width: u32,
+    height: u32,
 }
 
 /// The shading data of one triangle as the raster shader's `Surface` reads it (80 bytes, the
@@ -29,28 +42,36 @@ struct GpuSurface {
     light_front: f32,
     room_light: [f32; 3],
     light_back: f32,
-    /// 0: solid, 1: stripes, 2: checkerboard.
+    /// 0: solid, 1: stripes, 2: checkerboard, 3: texture.
     pattern: u32,
     first_axis: u32,
     second_axis: u32,
     has_room_light: u32,
     inverse_period: f32,
     dark: f32,
-    padding: [f32; 2],
+    /// The index of the texture in the texture records (textured surfaces only).
+    texture: u32,
+    padding: f32,
 }
 
 impl GpuSurface {
-    fn new(surface: &TriangleSurface) -> Self {
-        let (pattern, inverse_period, dark) = match surface.pattern {
-            SurfacePattern::Solid => (0, 0.0, 1.0),
+    /// The GPU form of `surface`, one of `shader`'s; the scene's textures start at record
+    /// `first_texture`.
+    fn new(surface: &TriangleSurface, shader: &SurfaceShader, first_texture: u32) -> Self {
+        let (pattern, inverse_period, dark, texture) = match surface.pattern {
+            SurfacePattern::Solid => (0, 0.0, 1.0, 0),
             SurfacePattern::Stripes {
                 inverse_period,
                 dark,
-            } => (1, inverse_period, dark),
+            } => (1, inverse_period, dark, 0),
             SurfacePattern::Checker {
                 inverse_period,
                 dark,
-            } => (2, inverse_period, dark),
+            } => (2, inverse_period, dark, 0),
+            SurfacePattern::Texture { mapping } => {
+                let texture = shader.texture_mappings[mapping as usize].texture;
+                (3, 0.0, 1.0, first_texture + u32::from(texture))
+            }
         };
         Self {
             normal: surface.normal.to_array(),
@@ -65,7 +86,8 @@ impl GpuSurface {
             has_room_light: u32::from(surface.room_light.is_some()),
             inverse_period,
             dark,
-            padding: [0.0; 2],
+            texture,
+            padding: 0.0,
         }
     }
 }
@@ -83,27 +105,63 @@ struct Cluster {
 }
 
 /// The triangles of every scene on the GPU, uploaded once: all scenes' vertices in one buffer
-/// (each scene's triangles sorted into clusters) and all their triangles' shading data in
-/// another.
+/// (each scene's triangles sorted into clusters), all their triangles' shading data in
+/// another, and all their textures: every texel (packed `r | g << 8 | b << 16`) in one buffer,
+/// and where each texture starts in it and its size in another.
 #[derive(Debug)]
 pub(super) struct GpuScenes {
     pub vertices: wgpu::Buffer,
     pub surfaces: wgpu::Buffer,
+    pub textures: wgpu::Buffer,
+    pub texels: wgpu::Buffer,
     /// The clusters of scene `s`, in vertex buffer order.
     clusters: Vec<Vec<Cluster>>,
 }
 
 impl GpuScenes {
-    /// Uploads the triangles of `scenes` (scene `s` becomes scene id `s`), shaded as the CPU
-    /// renderer shades them.
+    /// Uploads the triangles and textures of `scenes` (scene `s` becomes scene id `s`), shaded
+    /// as the CPU renderer shades them. Fails when the texels of all scenes together take more
+    /// than `max_texel_bytes` (the adapter's largest storage buffer binding, named `adapter`).
     ///
     /// # Panics
     /// If the scenes have 2³² / 3 triangles or more together.
-    pub fn upload(device: &wgpu::Device, scenes: &[Scene]) -> Self {
+    pub fn upload(
+        device: &wgpu::Device,
+        scenes: &[Scene],
+        max_texel_bytes: u64,
+        adapter: &str,
+    ) -> Result<Self, RenderError> {
+        let texel_bytes: u64 = scenes
+            .iter()
+            .flat_map(|scene| &scene.textures)
+            .map(|texture| texture.texels.len() as u64 * size_of::<u32>() as u64)
+            .sum();
+        if texel_bytes > max_texel_bytes {
+            return Err(RenderError::TexturesTooLarge {
+                bytes: texel_bytes,
+                limit: max_texel_bytes,
+                adapter: adapter.to_owned(),
+            });
+        }
+        let mut textures = Vec::new();
+        let mut texels: Vec<u32> = Vec::new();
         let mut vertices = Vec::new();
         let mut surfaces = Vec::new();
         let mut clusters = Vec::with_capacity(scenes.len());
         for scene in scenes {
+            let first_texture = textures.len() as u32;
+            for texture in &scene.textures {
+                // The texel bytes fit in `max_texel_bytes`, which is below 2³² (see
+                // `WgpuRenderer::new`), so offsets fit in 32 bits.
+                textures.push(GpuTexture {
+                    offset: texels.len() as u32,
+                    width: texture.width,
+                    height: texture.height,
+                });
+                texels.extend(texture.texels.iter().map(|&[red, green, blue]| {
+                    u32::from(red) | u32::from(green) << 8 | u32::from(blue) << 16
+                }));
+            }
             let triangle_count = scene.mesh.triangles.len();
             let shader = SurfaceShader::new(scene, &(0..triangle_count as u32).collect::<Vec<_>>());
             let cells: Vec<(i32, i32)> = (0..triangle_count)
@@ -123,11 +181,24 @@ impl GpuScenes {
                     .filter(|index| *index < u32::MAX / 3)
                     .expect("fewer than 2³² / 3 triangles in all scenes");
                 let corners = scene.mesh.triangle(triangle);
-                surfaces.push(GpuSurface::new(&shader.surfaces[triangle]));
+                surfaces.push(GpuSurface::new(
+                    &shader.surfaces[triangle],
+                    &shader,
+                    first_texture,
+                ));
                 let first_vertex = vertices.len() as u32;
-                vertices.extend(corners.map(|corner| GpuVertex {
-                    position: corner.to_array(),
-                    triangle: index,
+                vertices.extend(scene.mesh.triangles[triangle].map(|vertex| {
+                    GpuVertex {
+                        position: scene.mesh.positions[vertex as usize].to_array(),
+                        triangle: index,
+                        texture_coordinates: scene
+                            .mesh
+                            .texture_coordinates
+                            .get(vertex as usize)
+                            .copied()
+                            .unwrap_or_default()
+                            .to_array(),
+                    }
                 }));
                 let (min, max) = (
                     corners[0].min(corners[1]).min(corners[2]),
@@ -149,26 +220,43 @@ impl GpuScenes {
             }
             clusters.push(scene_clusters);
         }
-        // Buffers may not be empty: an unused vertex and surface stand in for none.
+        // Buffers may not be empty: an unused vertex, surface and one-texel texture stand in
+        // for none.
         if surfaces.is_empty() {
             surfaces.push(GpuSurface::zeroed());
             vertices.push(GpuVertex::zeroed());
         }
-        let vertices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("scene vertices"),
-            contents: bytemuck::cast_slice(&vertices),
-            usage: wgpu::BufferUsages::VERTEX,
-        });
-        let surfaces = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("scene surfaces"),
-            contents: bytemuck::cast_slice(&surfaces),
-            usage: wgpu::BufferUsages::STORAGE,
-        });
-        Self {
+        if texels.is_empty() {
+            texels.push(0);
+            textures.push(GpuTexture {
+                offset: 0,
+                width: 1,
+                height: 1,
+            });
+        }
+        let buffer = |label, contents: &[u8], usage| {
+            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents,
+                usage,
+            })
+        };
+        let storage = wgpu::BufferUsages::STORAGE;
+        let vertices = buffer(
+            "scene vertices",
+            bytemuck::cast_slice(&vertices),
+            wgpu::BufferUsages::VERTEX,
+        );
+        let surfaces = buffer("scene surfaces", bytemuck::cast_slice(&surfaces), storage);
+        let textures = buffer("scene textures", bytemuck::cast_slice(&textures), storage);
+        let texels = buffer("scene texels", bytemuck::cast_slice(&texels), storage);
+        Ok(Self {
             vertices,
             surfaces,
+            textures,
+            texels,
             clusters,
-        }
+        })
     }
 
     /// Scenes uploaded.
@@ -178,7 +266,7 @@ impl GpuScenes {
 
     /// Bytes of GPU memory the scenes take.
     pub fn memory_bytes(&self) -> u64 {
-        self.vertices.size() + self.surfaces.size()
+        self.vertices.size() + self.surfaces.size() + self.textures.size() + self.texels.size()
     }
 
     /// The vertex ranges each view must draw: the clusters of its scene whose boxes reach into

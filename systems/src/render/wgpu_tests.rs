@@ -5,10 +5,11 @@ use glam::{Vec2, Vec3};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use vxn_components::{
-    AgentBody, Material, Pattern, Rect, SUB_VIEW_COUNT, Scene, SceneSplit, SemanticClass,
+    AgentBody, Material, Pattern, Rect, SUB_VIEW_COUNT, Scene, SceneSplit, SemanticClass, Texture,
     TriangleLabel, TriangleMesh,
 };
 
+use super::tests::{add_box, geometry_scene, map_quads, textured_material};
 use super::wgpu_batch::{AtlasLayout, BatchLimits};
 use super::*;
 use crate::navigation::{NavigationConfig, NavigationGrid};
@@ -64,6 +65,18 @@ struct Agreement {
     depth_within_tolerance: f64,
     /// Mean absolute difference of the RGB channels, 8-bit levels.
     rgb_mean_absolute_difference: f64,
+}
+
+/// Asserts that the CPU and wgpu renderings of the same views, described by `what`, agree: 99 %
+/// of depths within tolerance and RGB channels apart by at most 3 levels on average.
+fn assert_backends_agree(cpu: &PanoramaBuffers, gpu: &PanoramaBuffers, what: &str) {
+    let agreement = agreement(cpu, gpu);
+    eprintln!("cpu and wgpu, {what}: {agreement:?}");
+    assert!(agreement.depth_within_tolerance >= 0.99, "{agreement:?}");
+    assert!(
+        agreement.rgb_mean_absolute_difference <= 3.0,
+        "{agreement:?}"
+    );
 }
 
 fn agreement(cpu: &PanoramaBuffers, gpu: &PanoramaBuffers) -> Agreement {
@@ -125,7 +138,9 @@ fn render_both(
     let mut cpu = ObservationRenderer::new(RenderBackend::Cpu, std::slice::from_ref(scene))
         .expect("the CPU backend always starts");
     let mut renderer = renderer;
-    renderer.load_scenes(std::slice::from_ref(scene));
+    renderer
+        .load_scenes(std::slice::from_ref(scene))
+        .expect("the test scene's textures fit on the adapter");
     let mut gpu = ObservationRenderer::Wgpu(Box::new(renderer));
     assert_eq!(
         (cpu.backend(), gpu.backend()),
@@ -148,13 +163,7 @@ fn cpu_and_wgpu_agree_on_a_generated_house() {
     let scene = house(3);
     let cameras = navigable_cameras(&scene, 16, 5);
     let (cpu, gpu) = render_both(renderer, &scene, &cameras, &RenderConfig::default());
-    let agreement = agreement(&cpu, &gpu);
-    eprintln!("cpu and wgpu, 16 agents, 64²: {agreement:?}");
-    assert!(agreement.depth_within_tolerance >= 0.99, "{agreement:?}");
-    assert!(
-        agreement.rgb_mean_absolute_difference <= 3.0,
-        "{agreement:?}"
-    );
+    assert_backends_agree(&cpu, &gpu, "16 agents, 64²");
 }
 
 #[test]
@@ -173,14 +182,83 @@ fn cpu_and_wgpu_agree_with_separate_resolutions_and_no_ceiling_lights() {
         ..RenderConfig::default()
     };
     let (cpu, gpu) = render_both(renderer, &scene, &cameras, &config);
-    let agreement = agreement(&cpu, &gpu);
-    eprintln!("cpu and wgpu, 4 agents, RGB 40², depth 24²: {agreement:?}");
-    assert!(agreement.depth_within_tolerance >= 0.99, "{agreement:?}");
-    assert!(
-        agreement.rgb_mean_absolute_difference <= 3.0,
-        "{agreement:?}"
-    );
+    assert_backends_agree(&cpu, &gpu, "4 agents, RGB 40², depth 24²");
     assert!(gpu.depth().iter().all(|depth| (0.0..=4.0).contains(depth)));
+}
+
+/// A box room 5 m × 2.7 m × 4.5 m around the origin, every face showing an 8 × 8 texture of
+/// seeded colours three and a half times across, wrapping.
+fn textured_room(seed: u64) -> Scene {
+    let mut rng = Pcg64Mcg::seed_from_u64(seed);
+    let texture = Texture {
+        width: 8,
+        height: 8,
+        texels: (0..64)
+            .map(|_| std::array::from_fn(|_| rng.random_range(0..=255u8)))
+            .collect(),
+    };
+    let mut mesh = TriangleMesh::default();
+    add_box(
+        &mut mesh,
+        Vec3::new(-2.0, -1.5, -2.5),
+        Vec3::new(3.0, 1.2, 2.0),
+        0,
+    );
+    map_quads(&mut mesh, 3.5, Vec2::new(-0.25, 0.5));
+    Scene {
+        textures: vec![texture],
+        ..geometry_scene(mesh, vec![textured_material([0.9, 0.85, 0.8])])
+    }
+}
+
+#[test]
+fn cpu_and_wgpu_agree_on_a_textured_room() {
+    let Some(renderer) = renderer_or_skip() else {
+        return;
+    };
+    let scene = textured_room(11);
+    let cameras = [(Vec3::ZERO, 0.3), (Vec3::new(1.5, 0.2, -1.0), 2.0)].map(|(position, yaw)| {
+        PanoramaCamera {
+            scene: 0,
+            position,
+            yaw,
+        }
+    });
+    let (cpu, gpu) = render_both(renderer, &scene, &cameras, &RenderConfig::default());
+    assert_backends_agree(&cpu, &gpu, "textured room, 2 agents, 64²");
+    // The texture shows: the views hold many distinct colours, not one per face.
+    let colours: std::collections::HashSet<&[u8]> = gpu.rgb().chunks_exact(3).collect();
+    assert!(colours.len() > 100, "{} colours", colours.len());
+}
+
+#[test]
+fn textures_larger_than_a_storage_buffer_are_an_error_that_keeps_the_loaded_scenes() {
+    let Some(mut renderer) = renderer_or_skip() else {
+        return;
+    };
+    // The room's 64 texels take 256 bytes.
+    renderer.max_texel_bytes = 255;
+    let error = renderer
+        .load_scenes(&[textured_room(1)])
+        .expect_err("the texels exceed the limit");
+    assert!(
+        matches!(
+            error,
+            RenderError::TexturesTooLarge {
+                bytes: 256,
+                limit: 255,
+                ..
+            }
+        ),
+        "{error}"
+    );
+    assert!(error.to_string().contains("backend = \"cpu\""), "{error}");
+    assert_eq!(renderer.scene_count(), 0);
+    renderer.max_texel_bytes = 256;
+    renderer
+        .load_scenes(&[textured_room(1)])
+        .expect("the texels fit exactly");
+    assert_eq!(renderer.scene_count(), 1);
 }
 
 /// A scene of one square wall of `albedo`, 4 m wide, facing +z at z = −`distance`.
@@ -229,7 +307,9 @@ fn a_wall_reads_its_perpendicular_distance_in_every_pixel_and_the_cpu_colour() {
         return;
     };
     let scene = wall_scene(1.5, [0.8, 0.3, 0.2]);
-    renderer.load_scenes(std::slice::from_ref(&scene));
+    renderer
+        .load_scenes(std::slice::from_ref(&scene))
+        .expect("scenes without textures always load");
     let camera = PanoramaCamera {
         scene: 0,
         position: Vec3::ZERO,
@@ -265,7 +345,9 @@ fn views_draw_only_the_clusters_their_frustum_reaches() {
     };
     // The wall spans 53° either side of the heading, each 90° sub-view 45° either side of its
     // own direction, 30° · k to the left.
-    renderer.load_scenes(&[wall_scene(1.5, [0.5; 3])]);
+    renderer
+        .load_scenes(&[wall_scene(1.5, [0.5; 3])])
+        .expect("scenes without textures always load");
     let camera = PanoramaCamera {
         scene: 0,
         position: Vec3::ZERO,
@@ -288,7 +370,9 @@ fn a_single_view_matches_the_same_sub_view_of_the_panorama() {
         return;
     };
     let scene = house(5);
-    renderer.load_scenes(std::slice::from_ref(&scene));
+    renderer
+        .load_scenes(std::slice::from_ref(&scene))
+        .expect("scenes without textures always load");
     let cameras = navigable_cameras(&scene, 3, 7);
     let config = RenderConfig::default();
     let mut buffers = PanoramaBuffers::new();
@@ -315,7 +399,9 @@ fn small_atlases_in_several_chunks_render_the_same_images() {
         return;
     };
     let scene = house(6);
-    renderer.load_scenes(std::slice::from_ref(&scene));
+    renderer
+        .load_scenes(std::slice::from_ref(&scene))
+        .expect("scenes without textures always load");
     let cameras = navigable_cameras(&scene, 2, 8);
     let config = RenderConfig {
         rgb_resolution: 20,
@@ -348,7 +434,9 @@ fn noise_is_seeded_and_modalities_that_are_off_stay_empty() {
         return;
     };
     let scene = house(7);
-    renderer.load_scenes(std::slice::from_ref(&scene));
+    renderer
+        .load_scenes(std::slice::from_ref(&scene))
+        .expect("scenes without textures always load");
     let cameras = navigable_cameras(&scene, 2, 9);
     let noisy = RenderConfig {
         rgb_resolution: 16,
