@@ -16,9 +16,13 @@
 //!   nothing also read. Surfaces nearer than 1 mm are not seen.
 //! - **RGB** is 8-bit sRGB, encoded from linear shading: the material's albedo times its pattern
 //!   (stripes or checkerboard, evaluated in world coordinates on the hit surface: x–z on floors
-//!   and ceilings, the horizontal axis and y on walls), times an ambient light plus one
-//!   Lambertian directional light on the side of the triangle the camera sees, optionally times
-//!   the falloff of the ceiling light of the room the surface faces. Pixels that see nothing are
+//!   and ceilings, the horizontal axis and y on walls; or a texture's colour, decoded from sRGB,
+//!   at the hit's texture coordinates interpolated from the triangle's corners, wrapped into
+//!   [0, 1) and sampled at the nearest texel, glTF's `REPEAT` and `NEAREST`; a missing texture,
+//!   one whose texel count does not match its size, or a mesh without texture coordinates
+//!   shades as solid), times an ambient light plus one Lambertian directional light on the side
+//!   of the triangle the camera sees, optionally times the falloff of the ceiling light of the
+//!   room the surface faces. Pixels that see nothing are
 //!   black. Nothing is random unless sensor noise is configured, and then it is seeded per step,
 //!   agent and sub-view.
 //! - **Buffers**: see [`PanoramaBuffers`].
@@ -44,10 +48,12 @@
 //!
 //! [`RenderConfig::backend`] picks the renderer; [`ObservationRenderer`] holds the chosen one
 //! with its scenes prepared. `cpu` is the ray caster above. `wgpu` is [`WgpuRenderer`], a batched
-//! rasteriser on a GPU (or Mesa's lavapipe) following the same conventions and shading model:
+//! rasteriser on a GPU (or Mesa's lavapipe) following the same conventions and shading model
+//! (textures in one storage buffer of packed texels, texture coordinates per vertex):
 //! all sub-views of all agents are tiles of atlas textures rendered in one submission and read
 //! back into the same [`PanoramaBuffers`]. Without a GPU or Vulkan adapter it fails with a
-//! [`RenderError`] that suggests `backend = "cpu"`.
+//! [`RenderError`] that suggests `backend = "cpu"`, as it does when the scenes' textures exceed
+//! the adapter's largest storage buffer binding.
 
 mod camera;
 mod observation_renderer;
