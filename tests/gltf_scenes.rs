@@ -8,7 +8,7 @@ mod support;
 use std::path::{Path, PathBuf};
 
 use glam::{Vec2, Vec3};
-use vxn_components::{ObjectCategory, RoomType, SemanticClass, Split, Task};
+use vxn_components::{ObjectCategory, RoomType, Split, Task};
 use vxn_engine::dataset::{SceneNames, episode_file_path, read_episode_file};
 use vxn_engine::scenario::Scenario;
 use vxn_engine::world_data::WorldData;
