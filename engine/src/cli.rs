@@ -1,5 +1,5 @@
 //! The command-line interface: `run`, `evaluate`, `train`, `bench`, `render`, `audio`,
-//! `acoustics`, `agent info`, `dataset generate` and `scene stats`.
+//! `acoustics`, `agent info`, `dataset generate`, `scene stats` and `scene export`.
 
 use std::ffi::OsString;
 use std::path::PathBuf;
@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use clap::{Args, Parser, Subcommand};
 use vxn_agents::Preset;
 use vxn_agents::training::{Algorithm, TrainedModel};
+use vxn_components::SceneSplit;
 
 use crate::policy_choice::PolicyChoice;
 use crate::scenario::{ScenarioFile, ScenarioOverride};
@@ -182,6 +183,30 @@ enum SceneAction {
         #[arg(long, default_value_t = 200)]
         episodes: u32,
     },
+    /// Write the houses as binary glTF (`OUTPUT/{scene name}.glb`) with their room and object
+    /// labels and materials, for glTF viewers and the glTF scene loader.
+    Export {
+        #[command(flatten)]
+        scenario: ScenarioArguments,
+        /// Directory to write into.
+        #[arg(long)]
+        output: PathBuf,
+        /// Only the houses of this split: `train` or `val_unseen` (default: both).
+        #[arg(long, value_parser = scene_split)]
+        split: Option<SceneSplit>,
+        /// Only the first N houses of each split exported (default: all).
+        #[arg(long, value_name = "N")]
+        scenes: Option<usize>,
+    },
+}
+
+/// A scene split's name as the command line gives it.
+fn scene_split(name: &str) -> Result<SceneSplit, String> {
+    match name {
+        "train" => Ok(SceneSplit::Train),
+        "val_unseen" => Ok(SceneSplit::ValUnseen),
+        _ => Err(format!("expected `train` or `val_unseen`, not `{name}`")),
+    }
 }
 
 #[derive(Subcommand, Debug)]
@@ -303,6 +328,15 @@ impl Command {
             Action::Scene {
                 action: SceneAction::Stats { scenario, episodes },
             } => commands::scene_stats(&scenario.into(), episodes),
+            Action::Scene {
+                action:
+                    SceneAction::Export {
+                        scenario,
+                        output,
+                        split,
+                        scenes,
+                    },
+            } => commands::scene_export(&scenario.into(), &output, split, scenes),
         }
     }
 }

@@ -8,6 +8,7 @@ mod evaluate;
 mod generate_dataset;
 mod render;
 mod run;
+mod scene_export;
 mod scene_stats;
 mod soak;
 mod train;
@@ -32,6 +33,7 @@ pub use evaluate::{
 pub use generate_dataset::generate_dataset;
 pub use render::render;
 pub use run::{RunOverrides, RunReport, evaluate, evaluate_with_plugins, run};
+pub use scene_export::scene_export;
 pub use scene_stats::{Summary, scene_report, scene_stats};
 pub use soak::{
     NonFiniteCounts, SoakReport, SoakSample, SoakVerdict, soak, soak_scenario, soak_verdict,
