@@ -49,8 +49,8 @@ pub enum GlbExportError {
 /// `vxn_wall_height`. Nodes without triangles are left out.
 ///
 /// The layout of a GLB file (a 12-byte header, a JSON chunk padded with spaces, a binary chunk
-/// padded with zeros, every chunk 4-byte aligned) follows the glTF 2.0 specification, section
-/// 4.4 "Binary glTF Layout" (<https://registry.khronos.org/glTF/specs/2.0/glTF-2.0.html>).
+/// padded with zeros, every chunk 4-byte aligned) follows the glTF 2.0 specification's "GLB File
+/// Format Specification" (<https://registry.khronos.org/glTF/specs/2.0/glTF-2.0.html>).
 pub fn write_glb(scene: &Scene) -> Result<Vec<u8>, GlbExportError> {
     let mut document = Document::default();
     let mut nodes = Vec::new();
