@@ -230,16 +230,15 @@ fn a_glb_written_by_trimesh_loads_navigates_and_renders() {
         yaw: std::f32::consts::FRAC_PI_2,
     };
     let view = render_view(&raycaster, &camera, 0, &config, 0, 0);
-    let reddish = view
-        .rgb
-        .chunks_exact(3)
-        .filter(|pixel| {
-            pixel[0] > 2 * pixel[2] as u8 / 1 && pixel[0] > 60 && pixel[1] < pixel[0] / 2
-        })
+    let pixels = || {
+        view.rgb
+            .chunks_exact(3)
+            .map(|pixel| [0, 1, 2].map(|channel| u16::from(pixel[channel])))
+    };
+    let reddish = pixels()
+        .filter(|&[red, green, blue]| red > 60 && red > 2 * green && red > 2 * blue)
         .count();
-    let creamy = view
-        .rgb
-        .chunks_exact(3)
+    let creamy = pixels()
         .filter(|pixel| pixel.iter().all(|&value| value > 120))
         .count();
     assert!(
@@ -304,7 +303,8 @@ fn a_glb_written_by_trimesh_loads_navigates_and_renders() {
         .expect("the report has result rows");
     assert_eq!(rows.len(), 8, "{report}");
     for row in rows {
-        assert_eq!(row["success_rate"], 1.0, "{row}");
+        assert_eq!(row["SR"], 1.0, "{row}");
+        assert_eq!(row["episodes"], 4, "{row}");
     }
 }
 
@@ -374,4 +374,35 @@ fn an_episode_file_naming_a_glb_loads_it_with_habitats_conventions() {
     assert!(grid.is_navigable(Vec2::new(5.0, 3.5)));
     vxn_engine::episode_sets::load_episode_file(&path, &world, Task::ImageGoal, Split::ValUnseen)
         .unwrap();
+}
+
+#[test]
+fn a_missing_or_misnamed_scene_file_is_an_error_naming_it() {
+    let directory = tempfile::tempdir().unwrap();
+    let text = fixture_scenario_text(directory.path(), "");
+    let missing = directory.path().join("missing.toml");
+    std::fs::write(
+        &missing,
+        text.replace("val_unseen/two_rooms.glb", "val_unseen/absent.glb"),
+    )
+    .unwrap();
+    let output = support::vxn_engine(&["run".as_ref(), missing.as_os_str()], "2");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(1), "{stderr}");
+    let absent = directory.path().join("val_unseen/absent.glb");
+    assert!(stderr.contains(&absent.display().to_string()), "{stderr}");
+
+    let misnamed = directory.path().join("misnamed.toml");
+    std::fs::write(
+        &misnamed,
+        text.replace("val_unseen/two_rooms.glb", "val_unseen/two_rooms.obj"),
+    )
+    .unwrap();
+    let output = support::vxn_engine(&["run".as_ref(), misnamed.as_os_str()], "2");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("world.scene_files.val_unseen[0]") && stderr.contains(".glb or .gltf"),
+        "{stderr}"
+    );
 }

@@ -557,9 +557,19 @@ impl FileReader<'_> {
                     "category_to_task_category_id",
                 )?;
                 self.check_category_ids(&category_ids)?;
+                // Keys name scenes by basename, which scenes in different folders may share
+                // (`train/a.glb`, `val/a.glb`): such a key is the scene this file's episodes are in.
+                let episode_scenes: BTreeMap<&str, SceneId> = dataset
+                    .episodes
+                    .iter()
+                    .filter_map(|episode| {
+                        let id = self.scenes.id(&episode.scene_id)?;
+                        Some((scene_basename(&episode.scene_id), id))
+                    })
+                    .collect();
                 let goals_by_category =
                     self.required(dataset.goals_by_category, ".", "goals_by_category")?;
-                file.object_goals = self.object_goals(goals_by_category)?;
+                file.object_goals = self.object_goals(goals_by_category, &episode_scenes)?;
             }
             Task::Vln => {
                 file.instruction_vocabulary = self
@@ -656,9 +666,13 @@ impl FileReader<'_> {
         Ok(())
     }
 
+    /// The object goals of `goals_by_category`, whose keys' basenames are looked up first among
+    /// `episode_scenes` (the scenes the file's episodes name, by basename), then among all
+    /// scenes.
     fn object_goals(
         &self,
         goals_by_category: BTreeMap<String, Vec<ObjectGoalJson>>,
+        episode_scenes: &BTreeMap<&str, SceneId>,
     ) -> Result<ObjectGoals, DatasetError> {
         let mut object_goals = ObjectGoals::new();
         for (key, goals) in goals_by_category {
@@ -666,14 +680,15 @@ impl FileReader<'_> {
             let (basename, category) = split_goals_key(&key).ok_or_else(|| {
                 self.invalid(&field, "the key does not end in `_{object category}`")
             })?;
-            let scene =
-                self.scenes
-                    .id_by_basename(basename)
-                    .ok_or_else(|| DatasetError::UnknownScene {
-                        path: self.path.to_path_buf(),
-                        field: field.clone(),
-                        scene: basename.to_owned(),
-                    })?;
+            let scene = episode_scenes
+                .get(basename)
+                .copied()
+                .or_else(|| self.scenes.id_by_basename(basename))
+                .ok_or_else(|| DatasetError::UnknownScene {
+                    path: self.path.to_path_buf(),
+                    field: field.clone(),
+                    scene: basename.to_owned(),
+                })?;
             let instances = goals
                 .into_iter()
                 .enumerate()

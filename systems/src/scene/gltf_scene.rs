@@ -91,9 +91,10 @@ impl SceneSource for GltfScene {
             .map(|material| material_of(&material, &textures))
             .collect::<Result<Vec<Material>, (String, String)>>()
             .map_err(|(key, message)| invalid(key, message))?;
+        // Primitives without a material get glTF's default, appended after the file's own
+        // when some primitive uses it.
         let default_material = MaterialId::try_from(materials.len())
             .map_err(|_| invalid("materials".into(), "more than 65 535 materials".into()))?;
-        materials.push(default_material_of());
 
         let mut builder = SceneBuilder {
             up: match self.up_axis {
@@ -133,6 +134,14 @@ impl SceneSource for GltfScene {
                 .map(|position| position.y)
                 .fold(0.0, f32::max),
         };
+        if builder
+            .mesh
+            .labels
+            .iter()
+            .any(|label| label.material == default_material)
+        {
+            materials.push(default_material_of());
+        }
         builder.finish(self, wall_height, materials, textures)
     }
 }
