@@ -1,5 +1,5 @@
 //! vxn-fuzz: a seeded, mutation-based fuzzer of the readers of outside data (scenario TOML,
-//! Habitat episode files, WAV, SOFA, checkpoints with their JSON configs, optimizer states).
+//! Habitat episode files, WAV, SOFA, glTF scenes, checkpoints with their JSON configs, optimizer states).
 //!
 //! Each target writes mutated bytes into files and calls the engine's real reader on their
 //! paths; the reader must return `Ok` or an error whose message names the file, and must never

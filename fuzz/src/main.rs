@@ -59,7 +59,7 @@ impl RunArguments {
 enum Commands {
     /// Fuzzes one target.
     Run {
-        /// scenario, episodes, wav, sofa, checkpoint or optimizer-state.
+        /// scenario, episodes, wav, sofa, glb, checkpoint or optimizer-state.
         target: String,
         #[command(flatten)]
         run: RunArguments,

@@ -13,11 +13,13 @@ use flate2::read::GzDecoder;
 use flate2::write::GzEncoder;
 use vxn_agents::NavigationModel;
 use vxn_agents::training::{AdamW, AdamWConfig};
-use vxn_components::{Split, Task};
+use vxn_components::{AgentBody, SceneSplit, Split, Task};
 use vxn_engine::episode_sets::load_episode_file;
 use vxn_engine::scenario::Scenario;
 use vxn_engine::world_data::WorldData;
 use vxn_systems::acoustics::{MeasuredHead, SoundBank};
+use vxn_systems::navigation::{NavigationConfig, NavigationGrid};
+use vxn_systems::scene::{GltfScene, SceneSource, UpAxis};
 
 /// One fuzzed file of an input.
 #[derive(Clone, Copy, Debug)]
@@ -110,11 +112,12 @@ pub fn message_with_causes(error: &dyn Error) -> String {
 }
 
 /// Every target, in the order `all` runs them.
-pub const TARGET_NAMES: [&str; 6] = [
+pub const TARGET_NAMES: [&str; 7] = [
     "scenario",
     "episodes",
     "wav",
     "sofa",
+    "glb",
     "checkpoint",
     "optimizer-state",
 ];
@@ -126,6 +129,7 @@ pub fn target(name: &str) -> anyhow::Result<Box<dyn Target>> {
         "episodes" => Box::new(EpisodesTarget::new()?),
         "wav" => Box::new(WavTarget::new()?),
         "sofa" => Box::new(SofaTarget),
+        "glb" => Box::new(GlbTarget),
         "checkpoint" => Box::new(CheckpointTarget),
         "optimizer-state" => Box::new(OptimizerStateTarget::new()?),
         _ => anyhow::bail!(
@@ -322,6 +326,44 @@ impl Target for SofaTarget {
         let resample = input.parts[0].len().is_multiple_of(4);
         let rate = if resample { 16_000 } else { SOFA_NATIVE_RATE };
         MeasuredHead::open(&work.join("head.sofa"), rate)
+            .map(drop)
+            .map_err(|error| message_with_causes(&error))
+    }
+}
+
+/// glTF scenes through `GltfScene::load` (the gltf crate's GLB and JSON parsers, image decoding
+/// and the vxn labels, with the sidecar of labels beside the file), then the navigation grid of
+/// what loads, so that geometry far away or degenerate cannot make the grid allocate without
+/// bound.
+struct GlbTarget;
+
+impl Target for GlbTarget {
+    fn name(&self) -> &'static str {
+        "glb"
+    }
+
+    fn files(&self) -> &'static [InputFile] {
+        &[
+            InputFile {
+                name: "scene.glb",
+                text: false,
+            },
+            InputFile {
+                name: "scene.labels.json",
+                text: true,
+            },
+        ]
+    }
+
+    fn read(&self, _input: &Input, work: &Path) -> Result<(), String> {
+        let source = GltfScene {
+            path: work.join("scene.glb"),
+            name: "scene.glb".to_owned(),
+            split: SceneSplit::Train,
+            up_axis: UpAxis::Y,
+        };
+        let scene = source.load().map_err(|error| message_with_causes(&error))?;
+        NavigationGrid::from_scene(&scene, &AgentBody::default(), &NavigationConfig::default())
             .map(drop)
             .map_err(|error| message_with_causes(&error))
     }
