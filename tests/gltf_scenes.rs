@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use glam::{Vec2, Vec3};
 use vxn_components::{ObjectCategory, RoomType, Split, Task};
-use vxn_engine::dataset::{SceneNames, episode_file_path, read_episode_file};
+use vxn_engine::dataset::{episode_file_path, read_episode_file};
 use vxn_engine::scenario::Scenario;
 use vxn_engine::world_data::WorldData;
 use vxn_systems::navigation::NavigationGrid;
@@ -275,14 +275,7 @@ fn a_glb_written_by_trimesh_loads_navigates_and_renders() {
         ],
         "2",
     ));
-    let names = SceneNames::new(
-        world
-            .scenes
-            .scenes
-            .iter()
-            .map(|scene| scene.name.clone())
-            .collect(),
-    );
+    let names = vxn_engine::episode_sets::scene_names(&world);
     let unseen = read_episode_file(
         &episode_file_path(&dataset, Task::ObjectGoal, Split::ValUnseen),
         Task::ObjectGoal,
@@ -318,14 +311,7 @@ fn an_episode_file_naming_a_glb_loads_it_with_habitats_conventions() {
     let text = fixture_scenario_text(directory.path(), "");
     let scenario = Scenario::parse(&text, Path::new("fixture.toml")).unwrap();
     let world = WorldData::build(&scenario).unwrap();
-    let names = SceneNames::new(
-        world
-            .scenes
-            .scenes
-            .iter()
-            .map(|scene| scene.name.clone())
-            .collect(),
-    );
+    let names = vxn_engine::episode_sets::scene_names(&world);
     let path = episode_file_path(directory.path(), Task::ImageGoal, Split::ValUnseen);
     std::fs::create_dir_all(path.parent().unwrap()).unwrap();
     let half = std::f64::consts::FRAC_1_SQRT_2;
@@ -380,27 +366,19 @@ fn an_episode_file_naming_a_glb_loads_it_with_habitats_conventions() {
 fn a_missing_or_misnamed_scene_file_is_an_error_naming_it() {
     let directory = tempfile::tempdir().unwrap();
     let text = fixture_scenario_text(directory.path(), "");
-    let missing = directory.path().join("missing.toml");
-    std::fs::write(
-        &missing,
-        text.replace("val_unseen/two_rooms.glb", "val_unseen/absent.glb"),
-    )
-    .unwrap();
-    let output = support::vxn_engine(&["run".as_ref(), missing.as_os_str()], "2");
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert_eq!(output.status.code(), Some(1), "{stderr}");
+    // `run` on the fixture scenario with its val_unseen file renamed: fails, and says why.
+    let error_with_file = |file: &str| {
+        let path = directory.path().join("renamed.toml");
+        std::fs::write(&path, text.replace("val_unseen/two_rooms.glb", file)).unwrap();
+        let output = support::vxn_engine(&["run".as_ref(), path.as_os_str()], "2");
+        let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
+        assert_eq!(output.status.code(), Some(1), "{stderr}");
+        stderr
+    };
     let absent = directory.path().join("val_unseen/absent.glb");
+    let stderr = error_with_file("val_unseen/absent.glb");
     assert!(stderr.contains(&absent.display().to_string()), "{stderr}");
-
-    let misnamed = directory.path().join("misnamed.toml");
-    std::fs::write(
-        &misnamed,
-        text.replace("val_unseen/two_rooms.glb", "val_unseen/two_rooms.obj"),
-    )
-    .unwrap();
-    let output = support::vxn_engine(&["run".as_ref(), misnamed.as_os_str()], "2");
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert_eq!(output.status.code(), Some(1), "{stderr}");
+    let stderr = error_with_file("val_unseen/two_rooms.obj");
     assert!(
         stderr.contains("world.scene_files.val_unseen[0]") && stderr.contains(".glb or .gltf"),
         "{stderr}"

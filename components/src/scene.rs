@@ -54,6 +54,14 @@ impl Rect {
         point.cmpge(self.min).all() && point.cmple(self.max).all()
     }
 
+    /// The distance from `point` to the rectangle (zero inside).
+    pub fn distance_to(&self, point: Vec2) -> f32 {
+        (self.min - point)
+            .max(point - self.max)
+            .max(Vec2::ZERO)
+            .length()
+    }
+
     /// The rectangle grown by `margin` on every side (shrunk when negative).
     pub fn expanded(&self, margin: f32) -> Self {
         Self::new(

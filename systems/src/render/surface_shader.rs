@@ -382,17 +382,10 @@ fn room_facing(scene: &Scene, point: Vec3) -> Option<usize> {
                 .iter()
                 .enumerate()
                 .min_by(|(_, a), (_, b)| {
-                    rect_distance(a.bounds, floor_point)
-                        .total_cmp(&rect_distance(b.bounds, floor_point))
+                    a.bounds
+                        .distance_to(floor_point)
+                        .total_cmp(&b.bounds.distance_to(floor_point))
                 })
                 .map(|(index, _)| index)
         })
-}
-
-/// Distance from a point to a rectangle on the floor plane (zero inside).
-fn rect_distance(rect: vxn_components::Rect, point: Vec2) -> f32 {
-    (rect.min - point)
-        .max(point - rect.max)
-        .max(Vec2::ZERO)
-        .length()
 }

@@ -59,7 +59,7 @@ impl FreeFloorGrid {
         let (columns, rows) = self.cells_within(footprint, self.clearance);
         for row in rows {
             for column in columns.clone() {
-                if distance_to(footprint, self.center(column, row)) <= self.clearance {
+                if footprint.distance_to(self.center(column, row)) <= self.clearance {
                     self.blocked[row * self.columns + column] = true;
                 }
             }
@@ -72,7 +72,7 @@ impl FreeFloorGrid {
         rows.into_iter().any(|row| {
             columns.clone().any(|column| {
                 !self.blocked[row * self.columns + column]
-                    && distance_to(footprint, self.center(column, row)) <= distance
+                    && footprint.distance_to(self.center(column, row)) <= distance
             })
         })
     }
@@ -120,12 +120,4 @@ impl FreeFloorGrid {
                 .iter()
                 .all(|&point| self.cell_of(point).is_some_and(|cell| reached[cell]))
     }
-}
-
-/// The distance from `point` to the rectangle (zero inside).
-fn distance_to(rect: Rect, point: Vec2) -> f32 {
-    (rect.min - point)
-        .max(point - rect.max)
-        .max(Vec2::ZERO)
-        .length()
 }

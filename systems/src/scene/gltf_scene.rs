@@ -727,7 +727,9 @@ impl SceneBuilder<'_> {
             rooms
                 .iter()
                 .min_by(|a, b| {
-                    rect_distance(a.bounds, point).total_cmp(&rect_distance(b.bounds, point))
+                    a.bounds
+                        .distance_to(point)
+                        .total_cmp(&b.bounds.distance_to(point))
                 })
                 .map_or(0, |room| room.id)
         };
@@ -793,12 +795,4 @@ fn class_of_shape(corners: &[Vec3; 3]) -> SemanticClass {
     } else {
         SemanticClass::Wall
     }
-}
-
-/// Distance from a point to a rectangle on the floor plane (zero inside).
-fn rect_distance(rect: Rect, point: Vec2) -> f32 {
-    (rect.min - point)
-        .max(point - rect.max)
-        .max(Vec2::ZERO)
-        .length()
 }
