@@ -26,7 +26,10 @@ use crate::world_data::WorldData;
 /// Why episodes cannot be streamed, sampled or loaded for a scenario.
 #[derive(Debug, thiserror::Error)]
 pub enum EpisodeSetError {
-    #[error("the scenario has no train scenes to stream training episodes from")]
+    #[error(
+        "the scenario has no train scenes to stream training episodes from (set \
+         world.train_scenes, or list files in world.scene_files.train)"
+    )]
     NoTrainScenes,
     #[error("train scene {scene} has no reachable {} goal", task.name())]
     NoGoals { scene: String, task: Task },

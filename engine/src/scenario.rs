@@ -342,15 +342,15 @@ impl Scenario {
     }
 
     /// The splits whose scenes the scenario needs: train for any evaluated split but val_unseen
-    /// (val_seen episodes are held-out episodes of train scenes) and for the bench's stream;
-    /// val_unseen for the val_unseen split.
+    /// (val_seen episodes are held-out episodes of train scenes) and for training; val_unseen
+    /// for the val_unseen split. (`bench` streams training episodes too, but a world without
+    /// train scenes may still be evaluated: `bench` on it fails with its own error.)
     fn splits_with_scenes(&self) -> Vec<SceneSplit> {
         let needs_train = self
             .run
             .splits
             .iter()
             .any(|split| *split != Split::ValUnseen)
-            || !self.bench.tasks.is_empty()
             || self.train.is_some();
         let needs_val_unseen = self.run.splits.contains(&Split::ValUnseen)
             || self

@@ -16,7 +16,8 @@ pub fn scene_stats(source: &ScenarioFile, episodes: u32) -> anyhow::Result<()> {
         anyhow::bail!("--episodes must be at least 1");
     }
     let world = WorldData::build(&scenario)?;
-    print!("{}", scene_report(&world.scenes.scenes));
+    let generated = scenario.world.scene_files.is_none();
+    print!("{}", scene_report(&world.scenes.scenes, generated));
     print!("{}", episode_report(&scenario, &world, episodes)?);
     Ok(())
 }
@@ -75,9 +76,9 @@ fn count_line<'a>(report: &mut String, key: &str, counts: impl Iterator<Item = (
 }
 
 /// The houses' statistics per scene split: `floor_area_m2` (the rooms' floors), `rooms`,
-/// `doors`, then the number of rooms of each type, of houses of each layout family (by seed) and
-/// of objects of each category.
-pub fn scene_report(scenes: &[Scene]) -> String {
+/// `doors`, then the number of rooms of each type, of houses of each layout family (by seed,
+/// when the scenes are `generated` houses rather than files) and of objects of each category.
+pub fn scene_report(scenes: &[Scene], generated: bool) -> String {
     let mut report = String::new();
     for (split, name) in [
         (SceneSplit::Train, "train"),
@@ -123,17 +124,19 @@ pub fn scene_report(scenes: &[Scene]) -> String {
                 .into_iter()
                 .map(|room_type| (room_type.name(), rooms_of(room_type))),
         );
-        count_line(
-            &mut report,
-            "layout_families",
-            LayoutFamily::ALL.into_iter().map(|family| {
-                let count = houses
-                    .iter()
-                    .filter(|scene| LayoutFamily::of_seed(scene.seed) == family)
-                    .count();
-                (family.name(), count)
-            }),
-        );
+        if generated {
+            count_line(
+                &mut report,
+                "layout_families",
+                LayoutFamily::ALL.into_iter().map(|family| {
+                    let count = houses
+                        .iter()
+                        .filter(|scene| LayoutFamily::of_seed(scene.seed) == family)
+                        .count();
+                    (family.name(), count)
+                }),
+            );
+        }
         count_line(
             &mut report,
             "objects",
