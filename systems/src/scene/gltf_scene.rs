@@ -72,10 +72,7 @@ pub struct GltfScene {
 impl SceneSource for GltfScene {
     fn load(&self) -> Result<Scene, SceneError> {
         let labels = SidecarLabels::read(&sidecar_path(&self.path))?;
-        let (document, buffers, images) = gltf::import(&self.path).map_err(|error| {
-            ConfigError::whole(format!("is not a readable glTF 2.0 file: {error}"))
-                .in_file(&self.path, None)
-        })?;
+        let (document, buffers, images) = read_gltf(&self.path)?;
         let invalid = |key: String, message: String| {
             SceneError::File(ConfigError::new(key, message).in_file(&self.path, None))
         };
@@ -144,6 +141,83 @@ impl SceneSource for GltfScene {
         }
         builder.finish(self, wall_height, materials, textures)
     }
+}
+
+/// The bytes that start every binary glTF file, and the size of its header (magic, version,
+/// length).
+const GLB_MAGIC: &[u8; 4] = b"glTF";
+const GLB_HEADER_BYTES: usize = 12;
+
+/// Reads a glTF file with its buffers and images (those beside a `.gltf` are read relative to
+/// it). Guards the gltf crate from what it does not check itself: a binary header is checked
+/// against the file's size before anything is allocated by it, and a panic inside the crate on
+/// a malformed document becomes an error.
+fn read_gltf(
+    path: &Path,
+) -> Result<
+    (
+        gltf::Document,
+        Vec<gltf::buffer::Data>,
+        Vec<gltf::image::Data>,
+    ),
+    ConfigError,
+> {
+    let in_file = |message: String| ConfigError::whole(message).in_file(path, None);
+    let bytes = std::fs::read(path).map_err(|error| in_file(format!("cannot be read: {error}")))?;
+    if bytes.starts_with(GLB_MAGIC) {
+        check_glb_header(&bytes).map_err(in_file)?;
+    }
+    let read = || -> Result<_, gltf::Error> {
+        let gltf = gltf::Gltf::from_slice(&bytes)?;
+        let buffers = gltf::import_buffers(&gltf.document, path.parent(), gltf.blob)?;
+        let images = gltf::import_images(&gltf.document, path.parent(), &buffers)?;
+        Ok((gltf.document, buffers, images))
+    };
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(read)) {
+        Ok(Ok(imported)) => Ok(imported),
+        Ok(Err(error)) => Err(in_file(format!("is not a readable glTF 2.0 file: {error}"))),
+        Err(panic) => {
+            let reason = panic
+                .downcast_ref::<String>()
+                .map(String::as_str)
+                .or_else(|| panic.downcast_ref::<&str>().copied())
+                .unwrap_or("no reason given");
+            Err(in_file(format!(
+                "is not a readable glTF 2.0 file: the glTF reader failed on it ({reason})"
+            )))
+        }
+    }
+}
+
+/// Checks a binary glTF header: version 2, and a declared length that covers the header and
+/// a chunk header and does not exceed the file (glTF 2.0, chapter "GLB File Format
+/// Specification").
+fn check_glb_header(bytes: &[u8]) -> Result<(), String> {
+    let word = |offset: usize| {
+        bytes
+            .get(offset..offset + 4)
+            .map(|word| u32::from_le_bytes([word[0], word[1], word[2], word[3]]))
+    };
+    let (Some(version), Some(length)) = (word(4), word(8)) else {
+        return Err(format!(
+            "is not a readable glTF 2.0 file: its binary header is cut short ({} bytes)",
+            bytes.len()
+        ));
+    };
+    if version != 2 {
+        return Err(format!(
+            "is not a readable glTF 2.0 file: its binary header says version {version}, expected 2"
+        ));
+    }
+    let declared = length as usize;
+    if declared < GLB_HEADER_BYTES + 8 || declared > bytes.len() {
+        return Err(format!(
+            "is not a readable glTF 2.0 file: its binary header declares {declared} bytes, and \
+             the file has {}",
+            bytes.len()
+        ));
+    }
+    Ok(())
 }
 
 /// Where the sidecar of labels of `path` lives: `NAME.labels.json` beside `NAME.glb`.

@@ -497,3 +497,56 @@ fn bad_files_are_errors_that_name_the_file_and_the_place() {
         "{message}"
     );
 }
+
+/// What fuzzing the loader found (`vxn-fuzz run glb`), each rebuilt by hand: inputs on which
+/// the gltf crate panicked or allocated what a header claimed are errors naming the file.
+#[test]
+fn malformed_headers_and_documents_that_upset_the_gltf_crate_are_errors() {
+    let directory = tempfile::tempdir().unwrap();
+    let glb = |declared_length: u32| {
+        let mut bytes = b"glTF".to_vec();
+        bytes.extend(2u32.to_le_bytes());
+        bytes.extend(declared_length.to_le_bytes());
+        bytes.extend([0u8; 88]);
+        bytes
+    };
+    // A declared length shorter than the header made the crate subtract past zero; one of
+    // 2 GiB made it allocate 2 GiB before reading.
+    for (declared, expected) in [
+        (4, "declares 4 bytes"),
+        (1 << 31, "declares 2147483648 bytes"),
+    ] {
+        let path = directory.path().join("header.glb");
+        std::fs::write(&path, glb(declared)).unwrap();
+        let message = load_error(path.clone());
+        assert!(message.contains(&path.display().to_string()), "{message}");
+        assert!(
+            message.contains(expected) && message.contains("has 100"),
+            "{message}"
+        );
+    }
+    let cut_short = directory.path().join("short.glb");
+    std::fs::write(&cut_short, b"glTF\x02\0").unwrap();
+    assert!(load_error(cut_short).contains("cut short"));
+
+    // A POSITION accessor index past the accessors, and an image in a buffer view without a
+    // MIME type, made the crate index out of bounds and unwrap nothing.
+    let path = write_house(directory.path());
+    let house: Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let mut bad_accessor = house.clone();
+    bad_accessor["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = json!(99);
+    let mut no_mime_type = house;
+    no_mime_type["images"][0]
+        .as_object_mut()
+        .unwrap()
+        .remove("mimeType");
+    for document in [bad_accessor, no_mime_type] {
+        std::fs::write(&path, document.to_string()).unwrap();
+        let message = load_error(path.clone());
+        assert!(
+            message.contains(&path.display().to_string())
+                && message.contains("not a readable glTF 2.0 file"),
+            "{message}"
+        );
+    }
+}
