@@ -807,29 +807,31 @@ impl SceneBuilder<'_> {
                 })
                 .map_or(0, |room| room.id)
         };
-        let objects = self
-            .objects
-            .iter()
-            .enumerate()
-            .map(|(id, (category, min, max))| {
-                // An object node without triangles has an empty box at the origin.
-                let (min, max) = if min.cmple(*max).all() {
-                    (*min, *max)
-                } else {
-                    (Vec3::ZERO, Vec3::ZERO)
-                };
-                let center = (min + max) * 0.5;
-                ObjectInstance {
-                    id: id as InstanceId,
-                    category: *category,
-                    room: room_near(Vec2::new(center.x, center.z)),
-                    center,
-                    half_extents: (max - min) * 0.5,
-                    yaw: 0.0,
-                }
-            })
-            .collect();
-        let (min, max) = self.mesh.positions.iter().fold(
+        // Object nodes without triangles (an empty node named `chair`) are no objects: the
+        // others keep their order, numbered anew, and their triangles are relabelled.
+        let mut new_ids: Vec<Option<InstanceId>> = vec![None; self.objects.len()];
+        let mut objects: Vec<ObjectInstance> = Vec::new();
+        for (old_id, (category, min, max)) in self.objects.iter().enumerate() {
+            if !min.cmple(*max).all() {
+                continue;
+            }
+            let id = objects.len() as InstanceId;
+            new_ids[old_id] = Some(id);
+            let center = (*min + *max) * 0.5;
+            objects.push(ObjectInstance {
+                id,
+                category: *category,
+                room: room_near(Vec2::new(center.x, center.z)),
+                center,
+                half_extents: (*max - *min) * 0.5,
+                yaw: 0.0,
+            });
+        }
+        let mut mesh = self.mesh;
+        for label in &mut mesh.labels {
+            label.instance = label.instance.and_then(|old_id| new_ids[old_id as usize]);
+        }
+        let (min, max) = mesh.positions.iter().fold(
             (Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY)),
             |(min, max), position| {
                 let floor_point = Vec2::new(position.x, position.z);
@@ -847,7 +849,7 @@ impl SceneBuilder<'_> {
             objects,
             materials,
             textures,
-            mesh: self.mesh,
+            mesh,
         })
     }
 }

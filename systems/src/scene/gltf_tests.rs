@@ -239,13 +239,15 @@ fn write_house(directory: &Path) -> PathBuf {
     let mut seating = node("Group", None);
     seating.extras = Some(json!({"vxn_category": "chair"}));
     seating.translation = [7.0, 0.0, 1.0];
-    seating.children = vec![5];
+    seating.children = vec![6];
     let mut seat = node("seat_mesh", Some(2));
     seat.translation = [0.0, 0.5, 0.0];
     let mut panel = node("panel", Some(3));
     panel.translation = [4.0, 0.0, 0.0];
     panel.scale = [-1.0, 1.0, 1.0];
     let nodes = [
+        // An empty node named after a category is no object.
+        node("table.empty", None),
         node("ground", Some(0)),
         node("kitchen", Some(1)),
         bed,
@@ -466,7 +468,7 @@ fn bad_files_are_errors_that_name_the_file_and_the_place() {
     .unwrap();
     let message = load_error(path.clone());
     assert!(
-        message.contains("nodes[4].extras.vxn_category") && message.contains("throne"),
+        message.contains("nodes[5].extras.vxn_category") && message.contains("throne"),
         "{message}"
     );
 
