@@ -144,6 +144,11 @@ impl RoomType {
         }
     }
 
+    /// The room type with this snake_case name, if any.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|room| room.name() == name)
+    }
+
     /// How the room reads in an English sentence, e.g. "living room".
     pub fn phrase(self) -> &'static str {
         match self {

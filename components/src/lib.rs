@@ -23,9 +23,9 @@ pub use episode::{
 };
 pub use rules::{AgentBody, RewardWeights, TaskRules};
 pub use scene::{
-    Door, InstanceId, Material, MaterialId, OCTAVE_BANDS_HZ, ObjectInstance, Pattern, Rect, Room,
-    RoomId, Scene, SceneId, SceneSplit, SemanticClass, Texture, TextureId, TriangleLabel,
-    TriangleMesh,
+    Door, FLOOR_NORMAL_MIN_UP, InstanceId, Material, MaterialId, OCTAVE_BANDS_HZ, ObjectInstance,
+    Pattern, Rect, Room, RoomId, Scene, SceneId, SceneSplit, SemanticClass, Texture, TextureId,
+    TriangleLabel, TriangleMesh, is_floor_triangle, nearest_room,
 };
 pub use seeds::stream_seed;
 pub use task::{Split, Task};

@@ -199,6 +199,32 @@ pub struct TriangleLabel {
     pub instance: Option<InstanceId>,
 }
 
+/// A triangle counts as floor when its unit normal's y component is at least this (within about
+/// 25° of straight up).
+pub const FLOOR_NORMAL_MIN_UP: f32 = 0.9;
+
+/// Whether `triangle` is floor: facing up, with every corner within `max_height` of y = 0.
+pub fn is_floor_triangle(triangle: &[Vec3; 3], max_height: f32) -> bool {
+    let normal = (triangle[1] - triangle[0])
+        .cross(triangle[2] - triangle[0])
+        .normalize_or_zero();
+    normal.y >= FLOOR_NORMAL_MIN_UP && triangle.iter().all(|corner| corner.y.abs() <= max_height)
+}
+
+/// The index in `rooms` of the room whose interior contains `point` (floor plane), else of the
+/// nearest room; the first of equally near rooms.
+pub fn nearest_room(rooms: &[Room], point: Vec2) -> Option<usize> {
+    rooms
+        .iter()
+        .enumerate()
+        .min_by(|(_, a), (_, b)| {
+            a.bounds
+                .distance_to(point)
+                .total_cmp(&b.bounds.distance_to(point))
+        })
+        .map(|(index, _)| index)
+}
+
 /// An indexed triangle mesh with one label per triangle. Triangles wind counter-clockwise seen from
 /// the side their normal points to.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]

@@ -5,10 +5,10 @@ use rapier3d::prelude::{
     BroadPhaseBvh, ColliderBuilder, ColliderSet, Cylinder, IntegrationParameters, Pose,
     QueryFilter, RigidBodySet,
 };
-use vxn_components::{AgentBody, Scene};
+use vxn_components::{AgentBody, Scene, is_floor_triangle};
 
 use super::MoveOutcome;
-use crate::navigation::{NavigationConfig, is_floor_triangle};
+use crate::navigation::NavigationConfig;
 
 /// The gap rapier's controller keeps between the body and obstacles, metres. The cylinder is
 /// made this much thinner than the body so that it stops at the body's radius from them.

@@ -1,10 +1,7 @@
 use glam::{Vec2, Vec3};
-use vxn_components::{AgentBody, Rect, TriangleMesh};
+use vxn_components::{AgentBody, Rect, TriangleMesh, is_floor_triangle};
 
 use super::grid_layout::GridLayout;
-
-/// A triangle counts as floor when its normal is within about 25° of straight up.
-const FLOOR_NORMAL_MIN_UP: f32 = 0.9;
 
 /// Surfaces closer together in height than this are at the same height, metres.
 const SAME_HEIGHT: f32 = 1e-3;
@@ -96,14 +93,6 @@ pub(crate) fn floor_bounds(mesh: &TriangleMesh, max_climb: f32) -> Option<Rect> 
         }
     }
     bounds
-}
-
-/// Whether `triangle` is floor: facing up, with every corner within `max_climb` of y = 0.
-pub(crate) fn is_floor_triangle(triangle: &[Vec3; 3], max_climb: f32) -> bool {
-    let normal = (triangle[1] - triangle[0])
-        .cross(triangle[2] - triangle[0])
-        .normalize_or_zero();
-    normal.y >= FLOOR_NORMAL_MIN_UP && triangle.iter().all(|corner| corner.y.abs() <= max_climb)
 }
 
 /// The floor-plane point under `point` (x, z).

@@ -15,5 +15,3 @@ pub use plugin::{
     NavigationLibrary, NavigationPlugin, NavigationSystems, measure_goal_distance,
     reset_goal_distance,
 };
-
-pub(crate) use floor_raster::is_floor_triangle;

@@ -1,7 +1,7 @@
 use std::sync::LazyLock;
 
 use glam::{Vec2, Vec3};
-use vxn_components::{Pattern, Scene, Texture, TextureId};
+use vxn_components::{Pattern, Scene, Texture, TextureId, nearest_room};
 
 /// Ambient light: what a surface turned away from the directional light receives.
 const AMBIENT_LIGHT: f32 = 0.45;
@@ -371,21 +371,5 @@ fn pattern_axes(normal: Vec3) -> [usize; 2] {
 
 /// The room containing the floor-plane projection of `point`, or else the nearest room.
 fn room_facing(scene: &Scene, point: Vec3) -> Option<usize> {
-    let floor_point = Vec2::new(point.x, point.z);
-    scene
-        .rooms
-        .iter()
-        .position(|room| room.bounds.contains(floor_point))
-        .or_else(|| {
-            scene
-                .rooms
-                .iter()
-                .enumerate()
-                .min_by(|(_, a), (_, b)| {
-                    a.bounds
-                        .distance_to(floor_point)
-                        .total_cmp(&b.bounds.distance_to(floor_point))
-                })
-                .map(|(index, _)| index)
-        })
+    nearest_room(&scene.rooms, Vec2::new(point.x, point.z))
 }

@@ -4,19 +4,17 @@ use std::path::{Path, PathBuf};
 use glam::{Mat4, Vec2, Vec3};
 use serde::{Deserialize, Serialize};
 use vxn_components::{
-    ConfigError, InstanceId, Material, MaterialId, ObjectCategory, ObjectInstance, Pattern, Rect,
-    Room, RoomId, RoomType, Scene, SceneSplit, SemanticClass, Texture, TextureId, TriangleLabel,
-    TriangleMesh,
+    ConfigError, FLOOR_NORMAL_MIN_UP, InstanceId, Material, MaterialId, ObjectCategory,
+    ObjectInstance, Pattern, Rect, Room, RoomId, RoomType, Scene, SceneSplit, SemanticClass,
+    Texture, TextureId, TriangleLabel, TriangleMesh, is_floor_triangle, nearest_room,
 };
 
 use super::materials::acoustics_of_material_name;
 use super::scene_source::{SceneError, SceneSource};
 
-/// A triangle counts as floor when its normal is within about 25° of straight up and every
-/// corner lies within this height of y = 0, metres (the navigation grid's default `max_climb`).
+/// An unlabelled triangle facing up counts as floor when every corner lies within this height
+/// of y = 0, metres (the navigation grid's default `max_climb`).
 const FLOOR_HEIGHT_TOLERANCE: f32 = 0.05;
-/// The smallest y component of an upward normal that makes a triangle floor.
-const FLOOR_NORMAL_MIN_UP: f32 = 0.9;
 /// Extras keys of the vxn GLB convention.
 const CATEGORY_KEY: &str = "vxn_category";
 const ROOM_KEY: &str = "vxn_room";
@@ -278,7 +276,7 @@ impl SidecarLabels {
             by_node_name.insert(node.clone(), NodeLabel::Object(category));
         }
         for (node, name) in &file.rooms {
-            let room_type = room_type_named(name).ok_or_else(|| {
+            let room_type = RoomType::from_name(name).ok_or_else(|| {
                 ConfigError::new(format!("rooms.{node}"), unknown_room_type(name))
                     .in_file(path, None)
             })?;
@@ -305,10 +303,6 @@ fn unknown_room_type(name: &str) -> String {
         "expected one of the room types {}, found `{name}`",
         known.join(", ")
     )
-}
-
-fn room_type_named(name: &str) -> Option<RoomType> {
-    RoomType::ALL.into_iter().find(|room| room.name() == name)
 }
 
 fn class_named(name: &str) -> Option<SemanticClass> {
@@ -373,7 +367,7 @@ fn label_of_extras(extras: &gltf::json::Extras) -> Result<Option<NodeLabel>, (St
         return Ok(Some(NodeLabel::Object(category)));
     }
     if let Some(name) = text(ROOM_KEY)? {
-        let room = room_type_named(&name)
+        let room = RoomType::from_name(&name)
             .ok_or_else(|| (format!("extras.{ROOM_KEY}"), unknown_room_type(&name)))?;
         return Ok(Some(NodeLabel::Room(room)));
     }
@@ -797,16 +791,8 @@ impl SceneBuilder<'_> {
                 bounds: *bounds,
             })
             .collect();
-        let room_near = |point: Vec2| {
-            rooms
-                .iter()
-                .min_by(|a, b| {
-                    a.bounds
-                        .distance_to(point)
-                        .total_cmp(&b.bounds.distance_to(point))
-                })
-                .map_or(0, |room| room.id)
-        };
+        let room_near =
+            |point: Vec2| nearest_room(&rooms, point).map_or(0, |index| rooms[index].id);
         // Object nodes without triangles (an empty node named `chair`) are no objects: the
         // others keep their order, numbered anew, and their triangles are relabelled.
         let mut new_ids: Vec<Option<InstanceId>> = vec![None; self.objects.len()];
@@ -860,11 +846,7 @@ fn class_of_shape(corners: &[Vec3; 3]) -> SemanticClass {
     let normal = (corners[1] - corners[0])
         .cross(corners[2] - corners[0])
         .normalize_or_zero();
-    if normal.y >= FLOOR_NORMAL_MIN_UP
-        && corners
-            .iter()
-            .all(|corner| corner.y.abs() <= FLOOR_HEIGHT_TOLERANCE)
-    {
+    if is_floor_triangle(corners, FLOOR_HEIGHT_TOLERANCE) {
         SemanticClass::Floor
     } else if normal.y <= -FLOOR_NORMAL_MIN_UP {
         SemanticClass::Ceiling
