@@ -112,7 +112,7 @@ impl SceneSource for GltfScene {
                 .add_node(&node, builder.up, None)
                 .map_err(|(key, message)| invalid(key, message))?;
         }
-        let wall_height = match extras_field(scene.extras(), "vxn_wall_height") {
+        let wall_height = match extras_object(scene.extras()).remove("vxn_wall_height") {
             Some(value) => value
                 .as_f64()
                 .filter(|height| height.is_finite() && *height > 0.0)
@@ -343,17 +343,19 @@ fn label_of_name(name: &str) -> Option<NodeLabel> {
         .map(|(_, label)| label)
 }
 
-/// The field `key` of a glTF object's extras, when its extras are a JSON object that has it.
-fn extras_field(extras: &gltf::json::Extras, key: &str) -> Option<serde_json::Value> {
-    let raw = extras.as_ref()?;
-    let mut object: serde_json::Map<String, serde_json::Value> =
-        serde_json::from_str(raw.get()).ok()?;
-    object.remove(key)
+/// A glTF object's extras as a JSON object, parsed once; empty when it has none or they are
+/// not an object.
+fn extras_object(extras: &gltf::json::Extras) -> serde_json::Map<String, serde_json::Value> {
+    extras
+        .as_ref()
+        .and_then(|raw| serde_json::from_str(raw.get()).ok())
+        .unwrap_or_default()
 }
 
 /// The label a node's extras give it, or an error message for an unknown name.
 fn label_of_extras(extras: &gltf::json::Extras) -> Result<Option<NodeLabel>, (String, String)> {
-    let text = |key: &str| match extras_field(extras, key) {
+    let mut extras = extras_object(extras);
+    let mut text = |key: &str| match extras.remove(key) {
         None => Ok(None),
         Some(serde_json::Value::String(text)) => Ok(Some(text)),
         Some(other) => Err((
@@ -449,8 +451,8 @@ fn material_of(
             format!("expected finite colours, found {albedo:?}"),
         ));
     }
-    let extras = material.extras();
-    let pattern = match extras_field(extras, "vxn_pattern") {
+    let mut extras = extras_object(material.extras());
+    let pattern = match extras.remove("vxn_pattern") {
         Some(value) => serde_json::from_value::<Pattern>(value).map_err(|error| {
             (
                 key("extras.vxn_pattern"),
@@ -478,7 +480,7 @@ fn material_of(
         },
     };
     let (mut absorption, mut scattering) = acoustics_of_material_name(&name);
-    if let Some(value) = extras_field(extras, "vxn_absorption") {
+    if let Some(value) = extras.remove("vxn_absorption") {
         absorption = serde_json::from_value::<[f32; 6]>(value.clone())
             .ok()
             .filter(|bands| bands.iter().all(|band| (0.0..=1.0).contains(band)))
@@ -489,7 +491,7 @@ fn material_of(
                 )
             })?;
     }
-    if let Some(value) = extras_field(extras, "vxn_scattering") {
+    if let Some(value) = extras.remove("vxn_scattering") {
         scattering = value
             .as_f64()
             .filter(|fraction| (0.0..=1.0).contains(fraction))
