@@ -3,6 +3,7 @@
 //! `tests/data/trimesh_scene/`) read by that same reader.
 
 use std::path::Path;
+use std::sync::Arc;
 
 use glam::{Mat4, Quat, Vec2, Vec3};
 use serde_json::Value;
@@ -235,11 +236,11 @@ fn a_textured_scene_keeps_its_image_sampling_and_texture_coordinates() {
             absorption: [0.01, 0.02, 0.03, 0.04, 0.05, 0.06],
             scattering: 0.1,
         }],
-        textures: vec![Texture {
+        textures: Arc::from([Texture {
             width: 2,
             height: 2,
             texels: texels.clone(),
-        }],
+        }]),
         mesh: TriangleMesh {
             positions: positions.clone(),
             texture_coordinates: texture_coordinates.clone(),

@@ -1,3 +1,5 @@
+use std::sync::Arc;
+
 use glam::{Vec2, Vec3};
 use serde::{Deserialize, Serialize};
 
@@ -286,8 +288,9 @@ pub struct Scene {
     pub doors: Vec<Door>,
     pub objects: Vec<ObjectInstance>,
     pub materials: Vec<Material>,
-    /// The images of the materials' [`Pattern::Texture`]s; empty for generated houses.
-    pub textures: Vec<Texture>,
+    /// The images of the materials' [`Pattern::Texture`]s; empty for generated houses. Shared,
+    /// so that a renderer's shader holds the scene's textures without a copy of their texels.
+    pub textures: Arc<[Texture]>,
     pub mesh: TriangleMesh,
 }
 

@@ -370,6 +370,8 @@ impl Canvas {
 
 #[cfg(test)]
 mod tests {
+    use std::sync::Arc;
+
     use super::*;
     use vxn_components::{Door, ObjectInstance, Room, SceneSplit, TriangleMesh};
 
@@ -409,7 +411,7 @@ mod tests {
                 yaw: 0.0,
             }],
             materials: Vec::new(),
-            textures: Vec::new(),
+            textures: Arc::default(),
             mesh: TriangleMesh::default(),
         }
     }

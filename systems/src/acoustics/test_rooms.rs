@@ -1,5 +1,7 @@
 //! Test scenes: rooms made of quads whose triangles face where the test says.
 
+use std::sync::Arc;
+
 use glam::{Vec2, Vec3};
 use vxn_components::{
     Material, MaterialId, ObjectCategory, Pattern, Rect, Scene, SceneSplit, SemanticClass,
@@ -93,7 +95,7 @@ impl RoomBuilder {
             doors: Vec::new(),
             objects: Vec::new(),
             materials: self.materials,
-            textures: Vec::new(),
+            textures: Arc::default(),
             mesh: self.mesh,
         }
     }

@@ -1,5 +1,7 @@
 //! Hand-made scenes for tests: floor quads, wall boxes and furniture boxes.
 
+use std::sync::Arc;
+
 use glam::{Vec2, Vec3};
 use vxn_components::{
     ObjectCategory, ObjectInstance, Rect, Scene, SceneSplit, SemanticClass, TriangleLabel,
@@ -118,7 +120,7 @@ pub(crate) fn scene(parts: &[TriangleMesh]) -> Scene {
         doors: Vec::new(),
         objects: Vec::new(),
         materials: Vec::new(),
-        textures: Vec::new(),
+        textures: Arc::default(),
         mesh,
     }
 }

@@ -1,4 +1,4 @@
-use std::sync::LazyLock;
+use std::sync::{Arc, LazyLock};
 
 use glam::{Vec2, Vec3};
 use vxn_components::{Pattern, Scene, Texture, TextureId, nearest_room};
@@ -190,8 +190,8 @@ pub(crate) struct SurfaceShader {
     pub(super) surfaces: Vec<TriangleSurface>,
     /// The texture mappings of the textured triangles, in the order of their surfaces.
     pub(super) texture_mappings: Vec<TextureMapping>,
-    /// The scene's textures.
-    textures: Vec<Texture>,
+    /// The scene's textures, shared with it.
+    textures: Arc<[Texture]>,
     srgb_table: &'static [u8; SRGB_TABLE_SIZE],
     srgb_decoding_table: &'static [f32; 256],
 }

@@ -1,3 +1,5 @@
+use std::sync::Arc;
+
 use glam::{DVec3, Vec2, Vec3};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
@@ -103,7 +105,7 @@ pub(super) fn geometry_scene(mesh: TriangleMesh, materials: Vec<Material>) -> Sc
         doors: Vec::new(),
         objects: Vec::new(),
         materials,
-        textures: Vec::new(),
+        textures: Arc::default(),
         mesh,
     }
 }
@@ -171,7 +173,7 @@ fn textured_wall_scene(
     let mut mesh = wall_mesh(distance, distance);
     map_quads(&mut mesh, repeats, offset);
     Scene {
-        textures: vec![texture],
+        textures: Arc::from([texture]),
         ..geometry_scene(mesh, vec![textured_material(albedo)])
     }
 }
@@ -508,7 +510,7 @@ fn textures_that_do_not_match_their_size_or_mesh_shade_as_solid() {
     no_coordinates.mesh.texture_coordinates.clear();
     let mut missing_texture =
         textured_wall_scene(1.5, [0.8; 3], four_colour_texture(), 1.0, Vec2::ZERO);
-    missing_texture.textures.clear();
+    missing_texture.textures = Arc::default();
     for scene in [
         textured_wall_scene(1.5, [0.8; 3], too_few_texels, 1.0, Vec2::ZERO),
         no_coordinates,

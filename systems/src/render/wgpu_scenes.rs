@@ -133,7 +133,7 @@ impl GpuScenes {
     ) -> Result<Self, RenderError> {
         let texel_bytes: u64 = scenes
             .iter()
-            .flat_map(|scene| &scene.textures)
+            .flat_map(|scene| scene.textures.iter())
             .map(|texture| texture.texels.len() as u64 * size_of::<u32>() as u64)
             .sum();
         if texel_bytes > max_texel_bytes {
@@ -150,7 +150,7 @@ impl GpuScenes {
         let mut clusters = Vec::with_capacity(scenes.len());
         for scene in scenes {
             let first_texture = textures.len() as u32;
-            for texture in &scene.textures {
+            for texture in scene.textures.iter() {
                 // The texel bytes fit in `max_texel_bytes`, which is below 2³² (see
                 // `WgpuRenderer::new`), so offsets fit in 32 bits.
                 textures.push(GpuTexture {

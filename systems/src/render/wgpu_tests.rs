@@ -1,6 +1,8 @@
 //! Tests of the wgpu backend. Those that need an adapter run on whatever wgpu finds (Mesa's
 //! lavapipe in CI); without one they are skipped with a line saying so, or fail under CI.
 
+use std::sync::Arc;
+
 use glam::{Vec2, Vec3};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
@@ -206,7 +208,7 @@ fn textured_room(seed: u64) -> Scene {
     );
     map_quads(&mut mesh, 3.5, Vec2::new(-0.25, 0.5));
     Scene {
-        textures: vec![texture],
+        textures: Arc::from([texture]),
         ..geometry_scene(mesh, vec![textured_material([0.9, 0.85, 0.8])])
     }
 }
@@ -296,7 +298,7 @@ fn wall_scene(distance: f32, albedo: [f32; 3]) -> Scene {
             absorption: [0.0; 6],
             scattering: 0.0,
         }],
-        textures: Vec::new(),
+        textures: Arc::default(),
         mesh,
     }
 }

@@ -836,7 +836,7 @@ impl SceneBuilder<'_> {
             doors: Vec::new(),
             objects,
             materials,
-            textures,
+            textures: textures.into(),
             mesh,
         })
     }

@@ -1,3 +1,5 @@
+use std::sync::Arc;
+
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use vxn_components::{InstanceId, ObjectInstance, RoomType, Scene, SceneSplit};
@@ -58,7 +60,7 @@ pub fn generate_house(config: &HouseConfig, name: String, split: SceneSplit, see
         doors: plan.doors,
         objects,
         materials: Surface::palette(),
-        textures: Vec::new(),
+        textures: Arc::default(),
         mesh: mesh.finish(),
     }
 }

@@ -1,7 +1,7 @@
 //! Test fixtures: a hand-made house and an independent check that an instruction is true of its
 //! path.
 
-use std::sync::OnceLock;
+use std::sync::{Arc, OnceLock};
 
 use glam::{Vec2, Vec3};
 use vxn_components::{
@@ -117,7 +117,7 @@ pub fn small_house() -> Scene {
         ],
         objects,
         materials: Vec::new(),
-        textures: Vec::new(),
+        textures: Arc::default(),
         mesh,
     }
 }
