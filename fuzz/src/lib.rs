@@ -10,6 +10,7 @@
 
 pub mod mutation;
 pub mod seeds;
+pub mod single_buffer;
 pub mod supervisor;
 pub mod targets;
 #[cfg(test)]

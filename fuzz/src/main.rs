@@ -85,6 +85,16 @@ enum Commands {
         #[arg(long)]
         corpus: Option<PathBuf>,
     },
+    /// Writes a target's seeds, each encoded as one buffer, for the coverage-guided fuzzer in
+    /// `fuzz/coverage/` (libFuzzer), which starts from them.
+    EncodeSeeds {
+        target: String,
+        /// The directory the encoded seeds are written to, `seed-{index}` each.
+        output: PathBuf,
+        /// The corpus root (`fuzz/corpus` by default).
+        #[arg(long)]
+        corpus: Option<PathBuf>,
+    },
     /// Runs inside a worker process that the supervisor starts; not for direct use.
     #[command(hide = true)]
     Worker {
@@ -148,6 +158,21 @@ fn execute(command: Commands) -> anyhow::Result<()> {
         Commands::SeedCorpus { corpus } => {
             let corpus = corpus.unwrap_or_else(|| default_directories().0);
             vxn_fuzz::seeds::write_seed_corpus(&corpus)
+        }
+        Commands::EncodeSeeds {
+            target: name,
+            output,
+            corpus,
+        } => {
+            let target = target(&name)?;
+            let corpus = corpus.unwrap_or_else(|| default_directories().0);
+            let written = vxn_fuzz::single_buffer::write_encoded_seeds(
+                target.as_ref(),
+                &corpus.join(target.name()),
+                &output,
+            )?;
+            println!("{written} seeds of {name} written to {}", output.display());
+            Ok(())
         }
         Commands::Worker {
             target: name,

@@ -48,6 +48,11 @@ pub trait Target: Send {
     /// The files of one input.
     fn files(&self) -> &'static [InputFile];
 
+    /// How many variants of the reader call the target has ([`Input::variant`] lies below it).
+    fn variants(&self) -> usize {
+        1
+    }
+
     /// The seed inputs: every entry of `corpus` (the target's corpus directory), a file for a
     /// one-file target, a directory holding [`Self::files`] by name otherwise.
     fn seeds(&self, corpus: &Path) -> anyhow::Result<Vec<Input>> {
@@ -236,6 +241,10 @@ impl Target for EpisodesTarget {
             });
         }
         Ok(seeds)
+    }
+
+    fn variants(&self) -> usize {
+        EPISODE_FILE_KINDS.len()
     }
 
     fn is_text(&self, _part: usize, bytes: &[u8]) -> bool {

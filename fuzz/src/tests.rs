@@ -3,6 +3,7 @@
 
 use std::path::Path;
 
+use crate::single_buffer;
 use crate::targets::{Input, InputFile, TARGET_NAMES, Target, target};
 use crate::worker::{
     Budget, FindingKind, WorkerOptions, load_finding, normalise_message, run_worker,
@@ -162,4 +163,63 @@ fn messages_are_normalised_to_their_kind() {
         ),
         "<file>/scenario.toml: line N, column N: unknown field `…`, expected \"…\""
     );
+}
+
+#[test]
+fn every_seed_survives_the_single_buffer_encoding_and_any_buffer_decodes() {
+    for name in TARGET_NAMES {
+        let target = target(name).unwrap();
+        let corpus = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("corpus")
+            .join(name);
+        let seeds = target.seeds(&corpus).unwrap();
+        for seed in &seeds {
+            let encoded = single_buffer::encode(target.as_ref(), seed);
+            assert_eq!(&single_buffer::decode(target.as_ref(), &encoded), seed, "{name}");
+        }
+        // Whatever a fuzzer makes is an input with every file and a valid variant, cut short
+        // or not.
+        let longest = single_buffer::encode(target.as_ref(), seeds.last().unwrap());
+        for length in [0, 1, 3, 5, 9, longest.len() / 2] {
+            let input = single_buffer::decode(target.as_ref(), &longest[..length]);
+            assert_eq!(input.parts.len(), target.files().len(), "{name}");
+            assert!(input.variant < target.variants(), "{name}");
+            let total: usize = input.parts.iter().map(Vec::len).sum();
+            assert!(total <= length, "{name}");
+        }
+    }
+}
+
+#[test]
+fn a_length_prefix_past_the_end_gives_the_rest_and_a_variant_byte_wraps() {
+    let two_files = target("glb").unwrap();
+    let mut bytes = u32::MAX.to_le_bytes().to_vec();
+    bytes.extend_from_slice(b"glTF");
+    let input = single_buffer::decode(two_files.as_ref(), &bytes);
+    assert_eq!(input.parts, vec![b"glTF".to_vec(), Vec::new()]);
+
+    let episodes = target("episodes").unwrap();
+    let input = single_buffer::decode(episodes.as_ref(), &[8 + 3, b'{']);
+    assert_eq!((input.variant, input.parts), (3, vec![b"{".to_vec()]));
+}
+
+#[test]
+fn the_single_buffer_check_panics_only_at_findings() {
+    let work = tempfile::tempdir().unwrap();
+    single_buffer::check(&FaultyReader, b"fine", work.path());
+    for (bytes, expected) in [
+        (&b"boom"[..], "the reader blew up"),
+        (b"quiet", "does not name the file"),
+    ] {
+        let panic = std::panic::catch_unwind(|| {
+            single_buffer::check(&FaultyReader, bytes, work.path());
+        })
+        .unwrap_err();
+        let message = panic
+            .downcast_ref::<String>()
+            .cloned()
+            .or_else(|| panic.downcast_ref::<&str>().map(|text| (*text).to_owned()))
+            .unwrap();
+        assert!(message.contains(expected), "{message}");
+    }
 }

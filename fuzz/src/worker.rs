@@ -162,6 +162,27 @@ fn install_quiet_panic_hook() {
     });
 }
 
+/// Calls the target's reader on `input`'s files in `work` with panics recorded, not printed:
+/// the reader's own outcome, or the message and place of a panic that escaped it. A panic the
+/// reader catches itself (as the glTF loader does with the gltf crate's) is no finding.
+pub fn read_recording_panics(
+    target: &dyn Target,
+    input: &Input,
+    work: &Path,
+) -> Result<Result<(), String>, String> {
+    install_quiet_panic_hook();
+    IN_EXECUTION.store(true, Ordering::SeqCst);
+    let outcome = std::panic::catch_unwind(AssertUnwindSafe(|| target.read(input, work)));
+    IN_EXECUTION.store(false, Ordering::SeqCst);
+    outcome.map_err(|_| {
+        LAST_PANIC
+            .lock()
+            .unwrap_or_else(|poison| poison.into_inner())
+            .take()
+            .unwrap_or_else(|| "a panic the hook did not see".to_owned())
+    })
+}
+
 /// What the watchdog thread watches: milliseconds since the worker started at which the current
 /// execution began, 0 between executions. `stopped` ends its thread when the worker is done.
 struct Watchdog {
@@ -179,11 +200,9 @@ impl Watchdog {
     fn begin(&self) {
         self.execution_started
             .store(self.elapsed_milliseconds(), Ordering::SeqCst);
-        IN_EXECUTION.store(true, Ordering::SeqCst);
     }
 
     fn end(&self) {
-        IN_EXECUTION.store(false, Ordering::SeqCst);
         self.execution_started.store(0, Ordering::SeqCst);
     }
 
@@ -247,6 +266,12 @@ pub fn load_finding(target: &dyn Target, directory: &Path) -> anyhow::Result<Inp
     Ok(Input { parts, variant })
 }
 
+/// Whether a reader's error message names the file it read: some path inside `work`, the
+/// directory the input's files were written to.
+pub fn names_its_file(message: &str, work: &Path) -> bool {
+    message.contains(&work.display().to_string())
+}
+
 /// The message with what varies between inputs of the same kind blanked out: the work
 /// directory, numbers and quoted text.
 pub fn normalise_message(message: &str, work: &Path) -> String {
@@ -286,7 +311,6 @@ pub fn run_worker(
     options: &WorkerOptions,
     reports: &mut dyn Reports,
 ) -> anyhow::Result<WorkerSummary> {
-    install_quiet_panic_hook();
     let seeds = target.seeds(options.corpus)?;
     anyhow::ensure!(
         !seeds.is_empty(),
@@ -344,7 +368,7 @@ pub fn run_worker(
 
         watchdog.begin();
         let execution_started = Instant::now();
-        let outcome = std::panic::catch_unwind(AssertUnwindSafe(|| target.read(&input, work)));
+        let outcome = read_recording_panics(target, &input, work);
         let took = execution_started.elapsed();
         watchdog.end();
         summary.executions += 1;
@@ -363,7 +387,7 @@ pub fn run_worker(
                     summary.rejected_seeds.push(message.clone());
                 }
                 let normalised = normalise_message(&message, work);
-                if !message.contains(&work.display().to_string()) {
+                if !names_its_file(&message, work) {
                     finding = Some((FindingKind::Unnamed, normalised.clone(), message.clone()));
                 }
                 if summary.messages.insert(normalised.clone()) {
@@ -373,12 +397,7 @@ pub fn run_worker(
                     }
                 }
             }
-            Err(_) => {
-                let message = LAST_PANIC
-                    .lock()
-                    .unwrap_or_else(|poison| poison.into_inner())
-                    .take()
-                    .unwrap_or_else(|| "a panic the hook did not see".to_owned());
+            Err(message) => {
                 let place = message
                     .rsplit_once(" (at ")
                     .map_or(message.clone(), |(_, place)| place.to_owned());
