@@ -358,8 +358,14 @@ fn an_episode_file_naming_a_glb_loads_it_with_habitats_conventions() {
     let grid = world.navigation.grid(1);
     assert!(grid.is_navigable(Vec2::new(2.2, 2.0)));
     assert!(grid.is_navigable(Vec2::new(5.0, 3.5)));
-    vxn_engine::episode_sets::load_episode_file(&path, &world, Task::ImageGoal, Split::ValUnseen)
-        .unwrap();
+    vxn_engine::episode_sets::load_episode_file(
+        &path,
+        &scenario,
+        &world,
+        Task::ImageGoal,
+        Split::ValUnseen,
+    )
+    .unwrap();
 }
 
 #[test]

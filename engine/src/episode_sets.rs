@@ -5,20 +5,26 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use std::f32::consts::TAU;
+
+use glam::{Vec2, Vec3};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use rayon::prelude::*;
-use vxn_components::{Episode, EpisodeGoal, SceneId, SceneSplit, Split, Task, stream_seed};
+use vxn_components::{
+    Episode, EpisodeGoal, InstanceId, SceneId, SceneSplit, SoundSource, Split, Task, stream_seed,
+};
 use vxn_systems::episodes::{EpisodeSampler, EpisodeSource, PreparedEpisode};
 use vxn_systems::navigation::NavigationLibrary;
 use vxn_systems::scene::SceneLibrary;
 use vxn_systems::tasks::{
     EpisodeError, GoalPool, SampledEpisode, SamplingError, SamplingScene, TaskSampler,
-    object_goal_instances, validate_episode,
+    background_sound, object_goal_instances, object_sound, shortest_route, validate_episode,
 };
 
 use crate::dataset::{
-    DatasetError, EpisodeFile, ObjectGoals, SceneNames, episode_file_path, read_episode_file,
+    DatasetError, EpisodeDefaults, EpisodeFile, ObjectGoals, SceneNames, episode_file_path,
+    read_episode_file_with_defaults,
 };
 use crate::scenario::Scenario;
 use crate::world_data::WorldData;
@@ -248,21 +254,25 @@ pub fn evaluation_episodes(
     if let Some(root) = &scenario.run.dataset {
         let path = episode_file_path(root, task, split);
         if path.exists() {
-            return load_episode_file(&path, world, task, split);
+            return load_episode_file(&path, scenario, world, task, split);
         }
     }
     sample_episode_set(scenario, world, task, split, scenario.run.episodes_per_task)
 }
 
-/// Reads one Habitat episode file and rejects it, naming the file and episode, if any episode is
-/// not solvable in this world (unreachable goal, start off the floor, absent category).
+/// Reads one Habitat episode file, written by vxn or by Habitat's tools, filling what the file
+/// lacks from `scenario` and its `world` (see [`WorldDefaults`]), and rejects it, naming the file
+/// and episode, if any episode is not solvable in this world (unreachable goal, start off the
+/// floor, absent category).
 pub fn load_episode_file(
     path: &Path,
+    scenario: &Scenario,
     world: &WorldData,
     task: Task,
     split: Split,
 ) -> Result<Vec<SampledEpisode>, EpisodeSetError> {
-    let file = read_episode_file(path, task, split, &scene_names(world))?;
+    let defaults = WorldDefaults { scenario, world };
+    let file = read_episode_file_with_defaults(path, task, split, &scene_names(world), &defaults)?;
     file.episodes
         .into_par_iter()
         .map(|episode| {
@@ -281,6 +291,99 @@ pub fn load_episode_file(
             })
         })
         .collect()
+}
+
+/// The defaults of the fields Habitat's own episode files lack, from a scenario and its world:
+/// distances and paths measured on the navigation grid, sounds of the scene's objects, and
+/// random choices drawn from the scenario's seed and the episode id, so that reading a file
+/// twice gives the same episodes.
+pub struct WorldDefaults<'a> {
+    pub scenario: &'a Scenario,
+    pub world: &'a WorldData,
+}
+
+impl WorldDefaults<'_> {
+    /// A random stream for the default `name` of episode `id`.
+    fn random(&self, name: &str, id: u64) -> Pcg64Mcg {
+        Pcg64Mcg::seed_from_u64(stream_seed(self.scenario.seed, name, id))
+    }
+
+    /// Scene `scene`, which the reader found among the world's scenes.
+    fn scene(&self, scene: SceneId) -> &vxn_components::Scene {
+        &self.world.scenes.scenes[scene as usize]
+    }
+}
+
+impl EpisodeDefaults for WorldDefaults<'_> {
+    fn route(
+        &self,
+        scene: SceneId,
+        start: Vec3,
+        goal: &EpisodeGoal,
+    ) -> Result<(f32, Vec<Vec3>), String> {
+        shortest_route(
+            self.world.navigation.grid(scene),
+            self.scene(scene),
+            goal,
+            Vec2::new(start.x, start.z),
+        )
+        .ok_or_else(|| "the goal cannot be reached from the start on the navigation grid".into())
+    }
+
+    /// The object whose footprint is nearest the goal on the floor (the first of equals), if it
+    /// lies within the goal's radius or the scenario's success distance, whichever is larger.
+    fn object_at_goal(
+        &self,
+        scene: SceneId,
+        goal: Vec3,
+        radius: Option<f32>,
+    ) -> Result<InstanceId, String> {
+        let reach = radius
+            .unwrap_or(0.0)
+            .max(self.scenario.rules.success_distance);
+        let goal = Vec2::new(goal.x, goal.z);
+        let nearest = self
+            .scene(scene)
+            .objects
+            .iter()
+            .map(|object| (object.id, object.footprint_distance(goal)))
+            .min_by(|(_, a), (_, b)| a.total_cmp(b));
+        match nearest {
+            Some((instance, distance)) if distance <= reach => Ok(instance),
+            Some((_, distance)) => Err(format!(
+                "the object nearest the goal is {distance} m from it, beyond {reach} m"
+            )),
+            None => Err("the scene has no objects".into()),
+        }
+    }
+
+    fn object_sound(&self, scene: SceneId, instance: InstanceId) -> Result<SoundSource, String> {
+        let objects = &self.scene(scene).objects;
+        if instance as usize >= objects.len() {
+            return Err(format!(
+                "object {instance} is not among the scene's {} objects",
+                objects.len()
+            ));
+        }
+        Ok(object_sound(self.scene(scene), instance))
+    }
+
+    fn background_sound(&self, scene: SceneId, id: u64) -> Result<SoundSource, String> {
+        let scene = self.scene(scene);
+        if scene.objects.is_empty() {
+            return Err("the scene has no objects to sound".into());
+        }
+        Ok(background_sound(
+            scene,
+            &mut self.random("habitat-background-sound", id),
+        ))
+    }
+
+    fn goal_image_yaw(&self, id: u64) -> Result<f32, String> {
+        Ok(self
+            .random("habitat-goal-image-yaw", id)
+            .random_range(0.0..TAU))
+    }
 }
 
 /// Sampled or loaded episodes made ready for stepping, in the same order.

@@ -188,15 +188,15 @@ const GZIP_MAGIC: [u8; 2] = [0x1f, 0x8b];
 /// is the JSON text, compressed before it is written (fuzzing the JSON inside). Every seed file
 /// gives both: its compressed bytes and its JSON.
 struct EpisodesTarget {
+    scenario: Scenario,
     world: WorldData,
 }
 
 impl EpisodesTarget {
     fn new() -> anyhow::Result<Self> {
         let scenario = Scenario::parse(EPISODE_WORLD_SCENARIO, Path::new("episode world"))?;
-        Ok(Self {
-            world: WorldData::build(&scenario)?,
-        })
+        let world = WorldData::build(&scenario)?;
+        Ok(Self { scenario, world })
     }
 }
 
@@ -255,7 +255,8 @@ impl Target for EpisodesTarget {
 
     fn read(&self, input: &Input, work: &Path) -> Result<(), String> {
         let (task, split) = EPISODE_FILE_KINDS[input.variant];
-        load_episode_file(&work.join(self.files()[0].name), &self.world, task, split)
+        let path = work.join(self.files()[0].name);
+        load_episode_file(&path, &self.scenario, &self.world, task, split)
             .map(drop)
             .map_err(|error| message_with_causes(&error))
     }

@@ -11,11 +11,13 @@ use vxn_components::{
     TargetDescription, Task, ViewPoint,
 };
 
+use super::defaults::{EpisodeDefaults, WithoutWorld};
 use super::habitat_json::{
     DatasetJson, EpisodeIdJson, EpisodeJson, FORMAT_NAME, FORMAT_VERSION, FileHeaderJson, Finite,
     GoalJson, InfoJson, InstructionJson, ObjectGoalJson, Point, PoseJson, Rotation,
-    ShortestPathPointJson, SoundSourceJson, ViewPointJson, VocabularyJson,
+    ShortestPathPointJson, ShortestPathsJson, SoundSourceJson, ViewPointJson, VocabularyJson,
 };
+use super::scene_names::SceneNotFound;
 use super::{DatasetError, SceneNames, scene_basename};
 use crate::output::write_atomically;
 
@@ -56,12 +58,26 @@ pub fn write_episode_file(
 }
 
 /// Reads the episode file at `path`, which must hold `task` episodes of `split`; `scenes` turns
-/// the file's `scene_id` names into scene ids.
+/// the file's `scene_id` names into scene ids. A field that only a world could fill in (see
+/// [`read_episode_file_with_defaults`]) is an error when missing.
 pub fn read_episode_file(
     path: &Path,
     task: Task,
     split: Split,
     scenes: &SceneNames,
+) -> Result<EpisodeFile, DatasetError> {
+    read_episode_file_with_defaults(path, task, split, scenes, &WithoutWorld)
+}
+
+/// Reads the episode file at `path`, written by vxn or by Habitat's own tools, which must hold
+/// `task` episodes of `split`; `scenes` turns the file's `scene_id`s into scene ids, and
+/// `defaults` fills the fields vxn writes that the file lacks (see the module documentation).
+pub fn read_episode_file_with_defaults(
+    path: &Path,
+    task: Task,
+    split: Split,
+    scenes: &SceneNames,
+    defaults: &dyn EpisodeDefaults,
 ) -> Result<EpisodeFile, DatasetError> {
     let compressed = std::fs::read(path).map_err(|source| io_error(path, source))?;
     let json = decompress(path, &compressed, MAX_DECOMPRESSED_BYTES)?;
@@ -92,7 +108,8 @@ pub fn read_episode_file(
         task,
         split,
         scenes,
-        success_distance: None,
+        defaults,
+        header: None,
     }
     .episode_file(dataset)
 }
@@ -250,13 +267,13 @@ impl FileWriter<'_> {
             .map(|(index, episode)| self.episode_json(index, episode))
             .collect::<Result<_, _>>()?;
         let mut dataset = DatasetJson {
-            vxn: FileHeaderJson {
+            vxn: Some(FileHeaderJson {
                 format: FORMAT_NAME.into(),
                 version: FORMAT_VERSION,
                 task: file.task.name().into(),
                 split: file.split.name().into(),
                 success_distance: file.success_distance.map(Finite),
-            },
+            }),
             episodes,
             goals_by_category: None,
             category_to_task_category_id: None,
@@ -335,23 +352,23 @@ impl FileWriter<'_> {
             start_position: point(episode.start_position),
             start_rotation: rotation_of_yaw(episode.start_yaw),
             info: InfoJson {
-                geodesic_distance: Finite(episode.geodesic_distance),
-                euclidean_distance: Finite(episode.euclidean_distance),
-                sound,
-                sound_source: SoundSourceJson {
+                geodesic_distance: Some(Finite(episode.geodesic_distance)),
+                euclidean_distance: Some(Finite(episode.euclidean_distance)),
+                sound: Some(sound),
+                sound_source: Some(SoundSourceJson {
                     object_id: episode.sound.instance,
                     position: point(episode.sound.position),
                     sound_id: episode.sound.sound,
-                },
+                }),
                 goal_image_pose: None,
                 sound_id: None,
                 object_id: None,
             },
             goals: Vec::new(),
-            shortest_paths: vec![shortest_path_json(
+            shortest_paths: Some(ShortestPathsJson::Points(vec![shortest_path_json(
                 &episode.shortest_path,
                 episode.start_yaw,
-            )],
+            )])),
             object_category: None,
             trajectory_id: None,
             reference_path: None,
@@ -527,24 +544,32 @@ fn shortest_path_json(corners: &[Vec3], start_yaw: f32) -> Vec<ShortestPathPoint
         .collect()
 }
 
-/// Turns a file's JSON back into an [`EpisodeFile`], checking it against the expected task.
+/// Turns a file's JSON back into an [`EpisodeFile`], checking it against the expected task and
+/// filling what a Habitat file lacks.
 struct FileReader<'a> {
     path: &'a Path,
     task: Task,
     split: Split,
     scenes: &'a SceneNames,
-    /// The header's success distance, which every goal's radius must equal.
-    success_distance: Option<f32>,
+    defaults: &'a dyn EpisodeDefaults,
+    /// vxn's header, when the file has one: then every goal's radius must equal its success
+    /// distance and the category ids must be vxn's.
+    header: Option<FileHeaderJson>,
 }
 
 impl FileReader<'_> {
-    fn episode_file(mut self, dataset: DatasetJson) -> Result<EpisodeFile, DatasetError> {
-        self.check_header(&dataset.vxn)?;
-        self.success_distance = dataset.vxn.success_distance.map(|distance| distance.0);
+    fn episode_file(mut self, mut dataset: DatasetJson) -> Result<EpisodeFile, DatasetError> {
+        if let Some(header) = &dataset.vxn {
+            self.check_header(header)?;
+        }
+        self.header = dataset.vxn.take();
         let mut file = EpisodeFile {
             task: self.task,
             split: self.split,
-            success_distance: self.success_distance,
+            success_distance: match &self.header {
+                Some(header) => header.success_distance.map(|distance| distance.0),
+                None => common_radius(&dataset),
+            },
             episodes: Vec::new(),
             object_goals: ObjectGoals::new(),
             instruction_vocabulary: Vec::new(),
@@ -552,28 +577,32 @@ impl FileReader<'_> {
         match self.task {
             Task::ObjectGoal => {
                 let category_ids = self.required(
-                    dataset.category_to_task_category_id,
+                    dataset.category_to_task_category_id.take(),
                     ".",
                     "category_to_task_category_id",
                 )?;
-                self.check_category_ids(&category_ids)?;
+                // Habitat's own files number their categories their own way (HM3D's six
+                // categories from 0); episodes name categories, so only vxn's ids are checked.
+                if self.header.is_some() {
+                    self.check_category_ids(&category_ids)?;
+                }
                 // Keys name scenes by basename, which scenes in different folders may share
                 // (`train/a.glb`, `val/a.glb`): such a key is the scene this file's episodes are in.
                 let episode_scenes: BTreeMap<&str, SceneId> = dataset
                     .episodes
                     .iter()
                     .filter_map(|episode| {
-                        let id = self.scenes.id(&episode.scene_id)?;
+                        let id = self.scenes.find(&episode.scene_id).ok()?;
                         Some((scene_basename(&episode.scene_id), id))
                     })
                     .collect();
                 let goals_by_category =
-                    self.required(dataset.goals_by_category, ".", "goals_by_category")?;
+                    self.required(dataset.goals_by_category.take(), ".", "goals_by_category")?;
                 file.object_goals = self.object_goals(goals_by_category, &episode_scenes)?;
             }
             Task::Vln => {
                 file.instruction_vocabulary = self
-                    .required(dataset.instruction_vocab, ".", "instruction_vocab")?
+                    .required(dataset.instruction_vocab.take(), ".", "instruction_vocab")?
                     .word_list;
             }
             Task::ImageGoal | Task::AudioGoal => {}
@@ -594,6 +623,27 @@ impl FileReader<'_> {
     /// The value of an optional JSON field the expected task requires.
     fn required<T>(&self, value: Option<T>, parent: &str, name: &str) -> Result<T, DatasetError> {
         value.ok_or_else(|| schema_error(self.path, parent, format!("missing field `{name}`")))
+    }
+
+    /// The value of an optional JSON field `name` of `parent`: the one given, or else the
+    /// default `make` makes; an error saying why when it makes none.
+    fn given_or_default<T>(
+        &self,
+        value: Option<T>,
+        parent: &str,
+        name: &str,
+        make: impl FnOnce() -> Result<T, String>,
+    ) -> Result<T, DatasetError> {
+        match value {
+            Some(value) => Ok(value),
+            None => make().map_err(|why| {
+                schema_error(
+                    self.path,
+                    parent,
+                    format!("missing field `{name}`, and it cannot be made: {why}"),
+                )
+            }),
+        }
     }
 
     fn check_header(&self, header: &FileHeaderJson) -> Result<(), DatasetError> {
@@ -652,14 +702,39 @@ impl FileReader<'_> {
             .ok_or_else(|| self.invalid(field, "not a unit quaternion [x, y, z, w] about +y"))
     }
 
+    /// The scene an episode's `scene_id` names (see [`SceneNames::find`]).
+    fn scene(&self, scene_id: &str, field: String) -> Result<SceneId, DatasetError> {
+        self.scenes
+            .find(scene_id)
+            .map_err(|not_found| match not_found {
+                SceneNotFound::Unknown => DatasetError::UnknownScene {
+                    path: self.path.to_path_buf(),
+                    field,
+                    scene: scene_id.to_owned(),
+                },
+                SceneNotFound::Ambiguous(candidates) => DatasetError::AmbiguousScene {
+                    path: self.path.to_path_buf(),
+                    field,
+                    scene: scene_id.to_owned(),
+                    candidates,
+                },
+            })
+    }
+
+    /// Checks, in a file with vxn's header, that a goal's radius is the header's success
+    /// distance; Habitat's own files may give each goal its own.
     fn check_radius(&self, radius: Option<Finite<f32>>, field: &str) -> Result<(), DatasetError> {
+        let Some(header) = &self.header else {
+            return Ok(());
+        };
         let radius = radius.map(|radius| radius.0);
-        if radius.map(f32::to_bits) != self.success_distance.map(f32::to_bits) {
+        let success_distance = header.success_distance.map(|distance| distance.0);
+        if radius.map(f32::to_bits) != success_distance.map(f32::to_bits) {
             return Err(self.invalid(
                 format!("{field}.radius"),
                 format!(
-                    "radius {radius:?} differs from the header's success distance {:?}",
-                    self.success_distance
+                    "radius {radius:?} differs from the header's success distance \
+                     {success_distance:?}"
                 ),
             ));
         }
@@ -740,8 +815,12 @@ impl FileReader<'_> {
         })
     }
 
-    /// The one goal point of a point-goal episode.
-    fn point_goal(&self, goals: &[GoalJson], field: &str) -> Result<Vec3, DatasetError> {
+    /// The one goal of a point-goal episode: its position and radius.
+    fn point_goal(
+        &self,
+        goals: &[GoalJson],
+        field: &str,
+    ) -> Result<(Vec3, Option<f32>), DatasetError> {
         let [goal] = goals else {
             return Err(self.invalid(
                 format!("{field}.goals"),
@@ -749,7 +828,7 @@ impl FileReader<'_> {
             ));
         };
         self.check_radius(goal.radius, &format!("{field}.goals[0]"))?;
-        Ok(vec3(goal.position))
+        Ok((vec3(goal.position), goal.radius.map(|radius| radius.0)))
     }
 
     fn episode(
@@ -768,44 +847,48 @@ impl FileReader<'_> {
                 )
             })?,
         };
-        let scene = self
-            .scenes
-            .id(&json.scene_id)
-            .ok_or_else(|| DatasetError::UnknownScene {
-                path: self.path.to_path_buf(),
-                field: format!("{field}.scene_id"),
-                scene: json.scene_id.clone(),
-            })?;
+        let scene = self.scene(&json.scene_id, format!("{field}.scene_id"))?;
+        let start_position = vec3(json.start_position);
         let start_yaw = self.yaw(json.start_rotation, &format!("{field}.start_rotation"))?;
-        let shortest_path = json
-            .shortest_paths
-            .first()
-            .ok_or_else(|| self.invalid(format!("{field}.shortest_paths"), "holds no path"))?
-            .iter()
-            .map(|corner| vec3(corner.position))
-            .collect();
         let info = json.info;
         let info_field = format!("{field}.info");
         let (goal, target) = match self.task {
             Task::ImageGoal => {
-                let position = self.point_goal(&json.goals, &field)?;
-                let pose = self.required(info.goal_image_pose, &info_field, "goal_image_pose")?;
-                let yaw = self.yaw(
-                    pose.rotation,
-                    &format!("{info_field}.goal_image_pose.rotation"),
-                )?;
+                let (position, _) = self.point_goal(&json.goals, &field)?;
+                // Habitat's ImageNav takes the goal image at the goal, at a random heading; the
+                // sampler's goal images are taken from the floor (y = 0) too.
+                let pose = info
+                    .goal_image_pose
+                    .map(|pose| {
+                        let yaw = self.yaw(
+                            pose.rotation,
+                            &format!("{info_field}.goal_image_pose.rotation"),
+                        )?;
+                        Ok((vec3(pose.position), yaw))
+                    })
+                    .transpose()?;
+                let (camera, yaw) =
+                    self.given_or_default(pose, &info_field, "goal_image_pose", || {
+                        let yaw = self.defaults.goal_image_yaw(id)?;
+                        Ok((Vec3::new(position.x, 0.0, position.z), yaw))
+                    })?;
                 let target = TargetDescription::Image {
-                    position: vec3(pose.position),
+                    position: camera,
                     yaw,
                 };
                 (EpisodeGoal::Point { position }, target)
             }
             Task::AudioGoal => {
-                let position = self.point_goal(&json.goals, &field)?;
-                let target = TargetDescription::Audio {
-                    instance: self.required(info.object_id, &info_field, "object_id")?,
-                    sound: self.required(info.sound_id, &info_field, "sound_id")?,
-                };
+                let (position, radius) = self.point_goal(&json.goals, &field)?;
+                let instance =
+                    self.given_or_default(info.object_id, &info_field, "object_id", || {
+                        self.defaults.object_at_goal(scene, position, radius)
+                    })?;
+                let sound =
+                    self.given_or_default(info.sound_id, &info_field, "sound_id", || {
+                        Ok(self.defaults.object_sound(scene, instance)?.sound)
+                    })?;
+                let target = TargetDescription::Audio { instance, sound };
                 (EpisodeGoal::Point { position }, target)
             }
             Task::ObjectGoal => {
@@ -827,7 +910,7 @@ impl FileReader<'_> {
                 )
             }
             Task::Vln => {
-                let position = self.point_goal(&json.goals, &field)?;
+                let (position, _) = self.point_goal(&json.goals, &field)?;
                 let instruction = self.required(json.instruction, &field, "instruction")?;
                 let reference_path =
                     self.required(json.reference_path, &field, "reference_path")?;
@@ -850,24 +933,101 @@ impl FileReader<'_> {
                 (EpisodeGoal::Point { position }, target)
             }
         };
+        let euclidean_distance = match info.euclidean_distance {
+            Some(distance) => distance.0,
+            None => straight_line_distance(start_position, &goal, &file.object_goals, scene),
+        };
+        // A path is read only where the file gives its points; null, absent, empty and
+        // action-index paths are measured on the grid, as is a missing geodesic distance.
+        let given_path: Option<Vec<Vec3>> = match json.shortest_paths {
+            Some(ShortestPathsJson::Points(paths)) => paths
+                .into_iter()
+                .next()
+                .filter(|path| !path.is_empty())
+                .map(|path| path.iter().map(|corner| vec3(corner.position)).collect()),
+            Some(ShortestPathsJson::Actions(_)) | None => None,
+        };
+        let given_geodesic = info.geodesic_distance.map(|distance| distance.0);
+        let (geodesic_distance, shortest_path) = match (given_geodesic, given_path) {
+            (Some(distance), Some(path)) => (distance, path),
+            (given_geodesic, given_path) => {
+                let (parent, name) = match given_geodesic {
+                    None => (info_field.as_str(), "geodesic_distance"),
+                    Some(_) => (field.as_str(), "shortest_paths"),
+                };
+                let (distance, corners) = self.given_or_default(None, parent, name, || {
+                    self.defaults.route(scene, start_position, &goal)
+                })?;
+                (
+                    given_geodesic.unwrap_or(distance),
+                    given_path.unwrap_or(corners),
+                )
+            }
+        };
+        let given_sound = info.sound_source.map(|source| SoundSource {
+            instance: source.object_id,
+            position: vec3(source.position),
+            sound: source.sound_id,
+        });
+        let sound =
+            self.given_or_default(given_sound, &info_field, "sound_source", || match &target {
+                TargetDescription::Audio { instance, .. } => {
+                    self.defaults.object_sound(scene, *instance)
+                }
+                _ => self.defaults.background_sound(scene, id),
+            })?;
         Ok(Episode {
             id,
             scene,
             split: self.split,
             task: self.task,
-            start_position: vec3(json.start_position),
+            start_position,
             start_yaw,
             goal,
-            geodesic_distance: info.geodesic_distance.0,
-            euclidean_distance: info.euclidean_distance.0,
+            geodesic_distance,
+            euclidean_distance,
             target,
-            sound: SoundSource {
-                instance: info.sound_source.object_id,
-                position: vec3(info.sound_source.position),
-                sound: info.sound_source.sound_id,
-            },
+            sound,
             shortest_path,
         })
+    }
+}
+
+/// The radius every goal of a file without vxn's header gives, as its success distance: `None`
+/// when the radii differ, some goal has none, or there are no goals.
+fn common_radius(dataset: &DatasetJson) -> Option<f32> {
+    let point_goals = dataset.episodes.iter().flat_map(|episode| &episode.goals);
+    let point_radii = point_goals.map(|goal| goal.radius);
+    let object_radii = dataset
+        .goals_by_category
+        .iter()
+        .flat_map(|goals| goals.values().flatten())
+        .map(|goal| goal.radius);
+    let mut radii = point_radii.chain(object_radii);
+    let first = radii.next()??.0;
+    radii
+        .all(|radius| radius.is_some_and(|radius| radius.0.to_bits() == first.to_bits()))
+        .then_some(first)
+}
+
+/// The straight-line floor distance from `start` to `goal`: to the goal point, or to the nearest
+/// of the category's goal instances of `scene` in `object_goals`, as Habitat measures
+/// `euclidean_distance`.
+fn straight_line_distance(
+    start: Vec3,
+    goal: &EpisodeGoal,
+    object_goals: &ObjectGoals,
+    scene: SceneId,
+) -> f32 {
+    let floor_distance = |point: Vec3| (point - start).with_y(0.0).length();
+    match goal {
+        EpisodeGoal::Point { position } => floor_distance(*position),
+        EpisodeGoal::Category { category } => object_goals
+            .get(&(scene, *category))
+            .into_iter()
+            .flatten()
+            .map(|instance| floor_distance(instance.position))
+            .fold(f32::INFINITY, f32::min),
     }
 }
 

@@ -43,6 +43,18 @@ pub enum DatasetError {
         field: String,
         scene: String,
     },
+    /// An episode's `scene_id` ends in the names of several scenes, so it names none of them.
+    #[error(
+        "{}: at `{field}`: scene `{scene}` is ambiguous: it ends in the names of scenes {}",
+        path.display(),
+        candidates.join(", ")
+    )]
+    AmbiguousScene {
+        path: PathBuf,
+        field: String,
+        scene: String,
+        candidates: Vec<String>,
+    },
     /// A value is well-formed but wrong: a rotation that is not about +y, an unknown category,
     /// a token outside the vocabulary, an episode that does not fit the file's task.
     #[error("{}: at `{field}`: {message}", path.display())]

@@ -1,5 +1,8 @@
 //! The JSON shapes of Habitat's episode datasets, with the fields vxn adds. Fields only some
-//! tasks have are optional here; the conversion in `episode_file.rs` says which task needs which.
+//! tasks have, and the fields vxn adds (which Habitat's own files lack), are optional here; the
+//! conversion in `episode_file.rs` says which task needs which and how a missing one is filled.
+//! Keys these shapes do not name (Habitat's `info.difficulty`, `start_room`, goals'
+//! `object_name`, the vocabulary's `stoi`, ...) are ignored on reading.
 //!
 //! Habitat builds episodes with `NavigationEpisode(**episode)` and rejects unknown keys, so every
 //! field vxn adds to an episode lives inside its free-form `info` dictionary; vxn's file header
@@ -85,7 +88,9 @@ pub struct FileHeaderJson {
 /// A whole file.
 #[derive(Debug, Serialize, Deserialize)]
 pub struct DatasetJson {
-    pub vxn: FileHeaderJson,
+    /// vxn's header; absent from Habitat's own files. Always written.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vxn: Option<FileHeaderJson>,
     pub episodes: Vec<EpisodeJson>,
     /// ObjectNav: the goal instances, keyed `"{scene basename}_{category}"`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -117,11 +122,15 @@ pub struct EpisodeJson {
     pub scene_id: String,
     pub start_position: Point,
     pub start_rotation: Rotation,
+    #[serde(default)]
     pub info: InfoJson,
     /// PointNav and VLN: the one goal point; ObjectNav: empty (see `goals_by_category`).
+    #[serde(default)]
     pub goals: Vec<GoalJson>,
-    /// One shortest path: a point per corner, facing the next corner.
-    pub shortest_paths: Vec<Vec<ShortestPathPointJson>>,
+    /// vxn's: one shortest path, a point per corner, facing the next corner. Habitat's files
+    /// often hold `null` or no key, HM3D ObjectNav's lists of action indices. Always written.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shortest_paths: Option<ShortestPathsJson>,
     /// ObjectNav: the goal category.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub object_category: Option<String>,
@@ -138,15 +147,20 @@ pub struct EpisodeJson {
 }
 
 /// The episode's `info` dictionary: Habitat's distances, SoundSpaces' sound name and vxn's
-/// additions.
-#[derive(Debug, Serialize, Deserialize)]
+/// additions. vxn writes every field its task has; Habitat's own files may lack any of them.
+#[derive(Debug, Default, Serialize, Deserialize)]
 pub struct InfoJson {
-    pub geodesic_distance: Finite<f32>,
-    pub euclidean_distance: Finite<f32>,
-    /// SoundSpaces: the file name of the sound that plays, `"{category}.wav"`.
-    pub sound: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub geodesic_distance: Option<Finite<f32>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub euclidean_distance: Option<Finite<f32>>,
+    /// SoundSpaces: the file name of the sound that plays, `"{category}.wav"`. Not read back:
+    /// `sound_source` says the same.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sound: Option<String>,
     /// The sounding object of the episode: the target in audio_goal, background otherwise.
-    pub sound_source: SoundSourceJson,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sound_source: Option<SoundSourceJson>,
     /// image_goal: the camera pose the goal image is taken from.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub goal_image_pose: Option<PoseJson>,
@@ -178,6 +192,16 @@ pub struct PoseJson {
 pub struct GoalJson {
     pub position: Point,
     pub radius: Option<Finite<f32>>,
+}
+
+/// An episode's `shortest_paths`.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum ShortestPathsJson {
+    /// Paths of points, as vxn and older Habitat files write them.
+    Points(Vec<Vec<ShortestPathPointJson>>),
+    /// Paths of action indices, as HM3D ObjectNav's files write them: no positions to read.
+    Actions(Vec<Vec<u32>>),
 }
 
 /// Habitat's `ShortestPathPoint`.

@@ -1,8 +1,9 @@
 //! The geodesic field of an episode's goal, and the check that a loaded episode can be solved.
 
-use glam::Vec2;
+use glam::{Vec2, Vec3};
 use vxn_components::{Episode, EpisodeGoal, ObjectCategory, Scene};
 
+use super::goal_pool::floor_point;
 use crate::navigation::{GeodesicField, NavigationGrid};
 
 /// Why a loaded episode cannot be used in a scene.
@@ -36,6 +37,23 @@ pub fn goal_field(
             GeodesicField::to_footprints(grid, &instances)
         }
     }
+}
+
+/// The geodesic distance from `start` to `goal` and the corners of a shortest path there, on the
+/// floor (y = 0) as sampled episodes store them, both as `grid` measures them; `None` when the
+/// goal has no field or cannot be reached from `start`.
+pub fn shortest_route(
+    grid: &NavigationGrid,
+    scene: &Scene,
+    goal: &EpisodeGoal,
+    start: Vec2,
+) -> Option<(f32, Vec<Vec3>)> {
+    let field = goal_field(grid, scene, goal)?;
+    let distance = field
+        .distance(grid, start)
+        .filter(|distance| distance.is_finite())?;
+    let corners = field.shortest_path(grid, start)?;
+    Some((distance, corners.into_iter().map(floor_point).collect()))
 }
 
 /// Checks that a loaded episode can be solved in `scene`: finite numbers, a navigable start, and a

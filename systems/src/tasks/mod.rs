@@ -14,7 +14,7 @@ mod vocabulary;
 #[cfg(test)]
 mod test_scenes;
 
-pub use episode_goal::{EpisodeError, goal_field, validate_episode};
+pub use episode_goal::{EpisodeError, goal_field, shortest_route, validate_episode};
 pub use goal_pool::GoalPool;
 pub use object_goal::object_goal_instances;
 pub use path_geometry::{ClosestApproach, closest_approach, path_length, turn_angle, yaw_facing};
@@ -23,5 +23,7 @@ pub use route_instruction::{
     room_visits,
 };
 pub use sampling_config::{DistanceRange, EpisodeSamplingConfig};
-pub use task_sampler::{SampledEpisode, SamplingError, SamplingScene, TaskSampler};
+pub use task_sampler::{
+    SampledEpisode, SamplingError, SamplingScene, TaskSampler, background_sound, object_sound,
+};
 pub use vocabulary::{Vocabulary, join_tokens, tokenize};

@@ -280,7 +280,7 @@ impl TaskSampler {
             },
             (GoalSpec::Anchor { instance, .. }, Task::AudioGoal) => TargetDescription::Audio {
                 instance: *instance,
-                sound: sound_of(scene.scene, *instance).sound,
+                sound: object_sound(scene.scene, *instance).sound,
             },
             (GoalSpec::Anchor { .. }, _) => {
                 let mut rooms: Vec<_> = room_visits(scene.scene, &path)
@@ -305,11 +305,8 @@ impl TaskSampler {
         };
         // Every kind of goal is placed by an object, so the scene has objects to sound.
         let sound = match &target {
-            TargetDescription::Audio { instance, .. } => sound_of(scene.scene, *instance),
-            _ => sound_of(
-                scene.scene,
-                rng.random_range(0..scene.scene.objects.len()) as u32,
-            ),
+            TargetDescription::Audio { instance, .. } => object_sound(scene.scene, *instance),
+            _ => background_sound(scene.scene, rng),
         };
         let episode = Episode {
             id: header.id,
@@ -341,8 +338,15 @@ struct EpisodeHeader<'a> {
     id: u64,
 }
 
-/// The sound of an instance: its category's task category id, from its centre.
-fn sound_of(scene: &Scene, instance: u32) -> SoundSource {
+/// The background sound of an episode whose target does not sound: an object of `scene` drawn
+/// uniformly with `rng`, sounding from its centre. Panics when the scene has no objects.
+pub fn background_sound(scene: &Scene, rng: &mut impl Rng) -> SoundSource {
+    object_sound(scene, rng.random_range(0..scene.objects.len()) as u32)
+}
+
+/// The sound of `instance` of `scene`: its category's task category id, from its centre.
+/// Panics when the scene has no such instance.
+pub fn object_sound(scene: &Scene, instance: u32) -> SoundSource {
     let object = &scene.objects[instance as usize];
     SoundSource {
         instance,
