@@ -491,3 +491,43 @@ fn run_evaluates_habitat_files_with_the_oracle_at_full_success() {
         assert_eq!(row["SR"], 1.0, "{row}");
     }
 }
+
+#[test]
+fn an_empty_split_file_beside_a_content_folder_reads_the_per_scene_files() {
+    // HM3D's layout: `val_unseen.json.gz` with no episodes, and one file per scene in
+    // `val_unseen/content/`, here the ObjectNav fixture as the file of scene two_rooms.
+    let directory = tempfile::tempdir().unwrap();
+    let fixture = Fixture::new(directory.path());
+    let split_file = directory.path().join("hm3d/val_unseen/val_unseen.json.gz");
+    write_gzip(
+        &split_file,
+        r#"{"episodes": [], "category_to_task_category_id": {"bed": 1, "sofa": 5}}"#,
+    );
+    let content = directory.path().join("hm3d/val_unseen/content");
+    write_gzip(
+        &content.join("two_rooms.json.gz"),
+        &fixture_text("objectnav_v1.json"),
+    );
+    let direct = fixture
+        .read(
+            &path_of(directory.path(), Task::ObjectGoal),
+            Task::ObjectGoal,
+        )
+        .unwrap();
+    assert_eq!(fixture.read(&split_file, Task::ObjectGoal).unwrap(), direct);
+
+    // A second scene file is read after the first, by name; an error in it names it.
+    write_gzip(
+        &content.join("zz_broken.json.gz"),
+        &fixture_text("objectnav_v1.json").replace(r#""sofa""#, r#""sofa_bed""#),
+    );
+    let error = fixture
+        .read(&split_file, Task::ObjectGoal)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        error.starts_with(&content.join("zz_broken.json.gz").display().to_string())
+            && error.contains("at `goals_by_category.two_rooms.glb_sofa[0].object_category`"),
+        "{error}"
+    );
+}

@@ -72,6 +72,9 @@ pub fn read_episode_file(
 /// Reads the episode file at `path`, written by vxn or by Habitat's own tools, which must hold
 /// `task` episodes of `split`; `scenes` turns the file's `scene_id`s into scene ids, and
 /// `defaults` fills the fields vxn writes that the file lacks (see the module documentation).
+/// A Habitat file without episodes beside a `content` folder stands for the per-scene files
+/// there, `content/{scene}.json.gz`, as in HM3D's and MP3D's ObjectNav and PointNav: their
+/// episodes are read in the order of the files' names.
 pub fn read_episode_file_with_defaults(
     path: &Path,
     task: Task,
@@ -79,6 +82,64 @@ pub fn read_episode_file_with_defaults(
     scenes: &SceneNames,
     defaults: &dyn EpisodeDefaults,
 ) -> Result<EpisodeFile, DatasetError> {
+    let convert = |path: &Path, dataset: DatasetJson| {
+        FileReader {
+            path,
+            task,
+            split,
+            scenes,
+            defaults,
+            header: None,
+        }
+        .episode_file(dataset)
+    };
+    let dataset = read_dataset_json(path)?;
+    let content = path.with_file_name(CONTENT_FOLDER);
+    if dataset.vxn.is_none() && dataset.episodes.is_empty() && content.is_dir() {
+        let mut file = EpisodeFile {
+            task,
+            split,
+            success_distance: None,
+            episodes: Vec::new(),
+            object_goals: ObjectGoals::new(),
+            instruction_vocabulary: Vec::new(),
+        };
+        let mut success_distances = Vec::new();
+        for scene_path in content_files(&content)? {
+            let scene_file = convert(&scene_path, read_dataset_json(&scene_path)?)?;
+            success_distances.push(scene_file.success_distance);
+            file.episodes.extend(scene_file.episodes);
+            file.object_goals.extend(scene_file.object_goals);
+            file.instruction_vocabulary = scene_file.instruction_vocabulary;
+        }
+        // As in one file: the radius all goals share, if they share one.
+        file.success_distance = success_distances
+            .split_first()
+            .and_then(|(first, rest)| rest.iter().all(|other| other == first).then_some(*first))
+            .flatten();
+        return Ok(file);
+    }
+    convert(path, dataset)
+}
+
+/// The folder beside a Habitat episode file that holds its per-scene files.
+const CONTENT_FOLDER: &str = "content";
+
+/// The `*.json.gz` files of the folder `content`, sorted by name.
+fn content_files(content: &Path) -> Result<Vec<std::path::PathBuf>, DatasetError> {
+    let mut files = Vec::new();
+    for entry in std::fs::read_dir(content).map_err(|source| io_error(content, source))? {
+        let path = entry.map_err(|source| io_error(content, source))?.path();
+        if path.to_string_lossy().ends_with(".json.gz") {
+            files.push(path);
+        }
+    }
+    files.sort();
+    Ok(files)
+}
+
+/// The JSON of the episode file at `path`.
+fn read_dataset_json(path: &Path) -> Result<DatasetJson, DatasetError> {
     let compressed = std::fs::read(path).map_err(|source| io_error(path, source))?;
     let json = decompress(path, &compressed, MAX_DECOMPRESSED_BYTES)?;
     let mut deserializer = serde_json::Deserializer::from_slice(&json);
@@ -103,15 +164,7 @@ pub fn read_episode_file_with_defaults(
         column: source.column(),
         source,
     })?;
-    FileReader {
-        path,
-        task,
-        split,
-        scenes,
-        defaults,
-        header: None,
-    }
-    .episode_file(dataset)
+    Ok(dataset)
 }
 
 /// The gzip signature every gzip file starts with.

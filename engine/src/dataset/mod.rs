@@ -3,7 +3,9 @@
 //! for vln.
 //!
 //! Layout: one file per task and split, `{root}/{task}/{split}/{split}.json.gz` (see
-//! [`episode_file_path`]), as Habitat lays out `data/datasets/{task}/{dataset}/v1/{split}/`.
+//! [`episode_file_path`]), as Habitat lays out `data/datasets/{task}/{dataset}/v1/{split}/`. A
+//! Habitat file there without episodes, beside a `content/` folder, stands for the per-scene
+//! files `content/{scene}.json.gz` (HM3D's and MP3D's ObjectNav and PointNav layout).
 //!
 //! What each file holds, beyond Habitat's fields:
 //! - a top-level `vxn` header `{format, version, task, split, success_distance}`, which Habitat's
