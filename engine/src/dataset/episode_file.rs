@@ -689,14 +689,25 @@ impl FileReader<'_> {
     ) -> Result<T, DatasetError> {
         match value {
             Some(value) => Ok(value),
-            None => make().map_err(|why| {
-                schema_error(
-                    self.path,
-                    parent,
-                    format!("missing field `{name}`, and it cannot be made: {why}"),
-                )
-            }),
+            None => self.made_default(make(), parent, &format!("missing field `{name}`")),
         }
+    }
+
+    /// `made`, the default of a value the field `parent` lacks (`lack` says which), or an error
+    /// at `parent` saying what is lacking and why no default could be made.
+    fn made_default<T>(
+        &self,
+        made: Result<T, String>,
+        parent: &str,
+        lack: &str,
+    ) -> Result<T, DatasetError> {
+        made.map_err(|why| {
+            schema_error(
+                self.path,
+                parent,
+                format!("{lack}, and it cannot be made: {why}"),
+            )
+        })
     }
 
     fn check_header(&self, header: &FileHeaderJson) -> Result<(), DatasetError> {
@@ -1004,13 +1015,12 @@ impl FileReader<'_> {
         let (geodesic_distance, shortest_path) = match (given_geodesic, given_path) {
             (Some(distance), Some(path)) => (distance, path),
             (given_geodesic, given_path) => {
-                let (parent, name) = match given_geodesic {
-                    None => (info_field.as_str(), "geodesic_distance"),
-                    Some(_) => (field.as_str(), "shortest_paths"),
+                let (parent, lack) = match given_geodesic {
+                    None => (info_field.as_str(), "missing field `geodesic_distance`"),
+                    Some(_) => (field.as_str(), "`shortest_paths` holds no path of points"),
                 };
-                let (distance, corners) = self.given_or_default(None, parent, name, || {
-                    self.defaults.route(scene, start_position, &goal)
-                })?;
+                let route = self.defaults.route(scene, start_position, &goal);
+                let (distance, corners) = self.made_default(route, parent, lack)?;
                 (
                     given_geodesic.unwrap_or(distance),
                     given_path.unwrap_or(corners),
