@@ -190,13 +190,14 @@ fn pointnav_episodes_read_as_image_goal_with_the_defaults_filled() {
     assert_background_sound(fixture.scene(), first);
 
     // The second episode has neither distance: the Euclidean one is 2 (from x = 2 to x = 4 at
-    // z = 0.5); the geodesic one goes round the partition through the doorway, whose nearest
-    // point (3, 1.5) makes it at least 2 √(1² + 1²) = 2.83, and passing 0.3 m inside the
-    // doorway, at (3, 1.8), makes it 2 √(1² + 1.3²) = 3.28.
+    // z = 0.5); the geodesic one goes round the partition through the doorway, its body (radius
+    // 0.1 m) passing the doorway's edge at (2.9, 1.6) and (3.1, 1.6) and the bed's corner
+    // (3.7, 1) at (3.6, 0.9): √(0.9² + 1.1²) + 0.2 + √(0.5² + 0.7²) + √(0.4² + 0.4²)
+    // = 1.4213 + 0.2 + 0.8602 + 0.5657 = 3.0472.
     assert_eq!(second.start_yaw, 0.0);
     assert_close(second.euclidean_distance, 2.0, "euclidean");
     assert!(
-        (2.0 * 2f32.sqrt()..3.28).contains(&second.geodesic_distance),
+        (second.geodesic_distance - 3.0472).abs() < 0.01,
         "{}",
         second.geodesic_distance
     );
@@ -207,14 +208,22 @@ fn pointnav_episodes_read_as_image_goal_with_the_defaults_filled() {
         panic!("{:?}", second.target);
     };
     assert_ne!(yaw, second_yaw, "each episode draws its own yaw");
-    assert!(
-        second
-            .shortest_path
-            .iter()
-            .any(|corner| (corner.x - 3.0).abs() < 0.5 && corner.z > 1.5),
-        "the path turns at the doorway: {:?}",
-        second.shortest_path
-    );
+    // The path is those corners, measured on the grid (to within its cell rounding).
+    let expected_corners = [
+        Vec3::new(2.0, 0.0, 0.5),
+        Vec3::new(2.9, 0.0, 1.6),
+        Vec3::new(3.1, 0.0, 1.6),
+        Vec3::new(3.6, 0.0, 0.9),
+        Vec3::new(4.0, 0.0, 0.5),
+    ];
+    assert_eq!(second.shortest_path.len(), expected_corners.len());
+    for (corner, expected) in second.shortest_path.iter().zip(expected_corners) {
+        assert!(
+            corner.distance(expected) < 0.01,
+            "{:?}",
+            second.shortest_path
+        );
+    }
 }
 
 #[test]
@@ -264,8 +273,14 @@ fn soundspaces_episodes_sound_the_object_at_their_goal() {
         }
     );
     assert_eq!(second.sound.instance, chair);
-    // The geodesic distance is measured: at least the straight line √(4² + 1.1²) = √17.21.
-    assert!(second.geodesic_distance >= 17.21f32.sqrt() - 1e-4);
+    // The geodesic distance is measured: the body (radius 0.1 m) passes the bed's corner
+    // (3.7, 1) at (3.6, 0.9) and the doorway's edge at (3.1, 1.6), then runs straight to the
+    // goal: √(1.4² + 0.4²) + √(0.5² + 0.7²) + 2.1 = 1.4560 + 0.8602 + 2.1 = 4.4162.
+    assert!(
+        (second.geodesic_distance - 4.4162).abs() < 0.01,
+        "{}",
+        second.geodesic_distance
+    );
 }
 
 #[test]
