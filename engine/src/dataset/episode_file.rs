@@ -96,30 +96,41 @@ pub fn read_episode_file_with_defaults(
     let dataset = read_dataset_json(path)?;
     let content = path.with_file_name(CONTENT_FOLDER);
     if dataset.vxn.is_none() && dataset.episodes.is_empty() && content.is_dir() {
-        let mut file = EpisodeFile {
-            task,
-            split,
-            success_distance: None,
-            episodes: Vec::new(),
-            object_goals: ObjectGoals::new(),
-            instruction_vocabulary: Vec::new(),
-        };
-        let mut success_distances = Vec::new();
-        for scene_path in content_files(&content)? {
-            let scene_file = convert(&scene_path, read_dataset_json(&scene_path)?)?;
-            success_distances.push(scene_file.success_distance);
-            file.episodes.extend(scene_file.episodes);
-            file.object_goals.extend(scene_file.object_goals);
-            file.instruction_vocabulary = scene_file.instruction_vocabulary;
-        }
-        // As in one file: the radius all goals share, if they share one.
-        file.success_distance = success_distances
-            .split_first()
-            .and_then(|(first, rest)| rest.iter().all(|other| other == first).then_some(*first))
-            .flatten();
-        return Ok(file);
+        let scene_files = content_files(&content)?
+            .into_iter()
+            .map(|scene_path| convert(&scene_path, read_dataset_json(&scene_path)?))
+            .collect::<Result<Vec<_>, _>>()?;
+        return Ok(merged(task, split, scene_files));
     }
     convert(path, dataset)
+}
+
+/// One file of `task` and `split` holding the episodes of `scene_files` in order and all their
+/// object goals; its success distance is the one they all have, if they agree, and its
+/// vocabulary the last one's (the per-scene files of one dataset share theirs).
+fn merged(task: Task, split: Split, scene_files: Vec<EpisodeFile>) -> EpisodeFile {
+    let success_distance = scene_files
+        .split_first()
+        .and_then(|(first, rest)| {
+            rest.iter()
+                .all(|other| other.success_distance == first.success_distance)
+                .then_some(first.success_distance)
+        })
+        .flatten();
+    let mut file = EpisodeFile {
+        task,
+        split,
+        success_distance,
+        episodes: Vec::new(),
+        object_goals: ObjectGoals::new(),
+        instruction_vocabulary: Vec::new(),
+    };
+    for scene_file in scene_files {
+        file.episodes.extend(scene_file.episodes);
+        file.object_goals.extend(scene_file.object_goals);
+        file.instruction_vocabulary = scene_file.instruction_vocabulary;
+    }
+    file
 }
 
 /// The folder beside a Habitat episode file that holds its per-scene files.
