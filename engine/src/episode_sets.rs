@@ -2,10 +2,9 @@
 //! evaluation sets sampled from the scenario's seed or loaded from Habitat episode files, and their
 //! preparation (goal fields) for stepping.
 
+use std::f32::consts::TAU;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-
-use std::f32::consts::TAU;
 
 use glam::{Vec2, Vec3};
 use rand::{RngExt, SeedableRng};

@@ -175,7 +175,11 @@ fn every_seed_survives_the_single_buffer_encoding_and_any_buffer_decodes() {
         let seeds = target.seeds(&corpus).unwrap();
         for seed in &seeds {
             let encoded = single_buffer::encode(target.as_ref(), seed);
-            assert_eq!(&single_buffer::decode(target.as_ref(), &encoded), seed, "{name}");
+            assert_eq!(
+                &single_buffer::decode(target.as_ref(), &encoded),
+                seed,
+                "{name}"
+            );
         }
         // Whatever a fuzzer makes is an input with every file and a valid variant, cut short
         // or not.
