@@ -606,6 +606,72 @@ impl SceneBuilder<'_> {
         Ok(())
     }
 
+    /// Checks what the gltf crate's reader assumes of an accessor and does not check itself (it
+    /// panics, or reads past an element, otherwise): a component type and element shape glTF 2.0
+    /// allows for the accessor's use (`field`), at least one element, no sparse storage, and
+    /// every element inside its buffer view and the view inside its buffer (glTF 2.0, 3.6.2).
+    fn check_accessor(
+        &self,
+        accessor: &gltf::Accessor,
+        field: &str,
+        data_types: &[gltf::accessor::DataType],
+        dimensions: gltf::accessor::Dimensions,
+    ) -> Result<(), (String, String)> {
+        let fail = |message: String| Err((field.to_owned(), message));
+        let index = accessor.index();
+        if !data_types.contains(&accessor.data_type()) || accessor.dimensions() != dimensions {
+            return fail(format!(
+                "expected accessor {index} to hold {dimensions:?} elements of {data_types:?}, \
+                 found {:?} of {:?}",
+                accessor.dimensions(),
+                accessor.data_type()
+            ));
+        }
+        if accessor.sparse().is_some() {
+            return fail(format!(
+                "accessor {index} is sparse, which is not supported"
+            ));
+        }
+        let count = accessor.count();
+        let Some(view) = accessor.view() else {
+            return fail(format!("expected accessor {index} to have a bufferView"));
+        };
+        let element = accessor.size();
+        let stride = view.stride().unwrap_or(element);
+        if count == 0 || stride < element {
+            return fail(format!(
+                "expected accessor {index} to hold at least one element with a stride of at \
+                 least {element} bytes, found {count} elements and a stride of {stride}"
+            ));
+        }
+        let end = stride
+            .checked_mul(count - 1)
+            .and_then(|span| span.checked_add(accessor.offset()))
+            .and_then(|start| start.checked_add(element));
+        if end.is_none_or(|end| end > view.length()) {
+            return fail(format!(
+                "accessor {index}'s {count} elements do not fit in bufferView {} of {} bytes",
+                view.index(),
+                view.length()
+            ));
+        }
+        let buffer = self
+            .buffers
+            .get(view.buffer().index())
+            .map_or(0, |data| data.0.len());
+        if view
+            .offset()
+            .checked_add(view.length())
+            .is_none_or(|end| end > buffer)
+        {
+            return fail(format!(
+                "bufferView {} ends past its buffer of {buffer} bytes",
+                view.index()
+            ));
+        }
+        Ok(())
+    }
+
     /// Adds one primitive's triangles (points and lines are skipped).
     fn add_primitive(
         &mut self,
@@ -613,7 +679,24 @@ impl SceneBuilder<'_> {
         transform: Mat4,
         owner: Option<Owner>,
     ) -> Result<(), (String, String)> {
-        use gltf::mesh::Mode;
+        use gltf::accessor::{DataType, Dimensions};
+        use gltf::mesh::{Mode, Semantic};
+        if let Some(positions) = primitive.get(&Semantic::Positions) {
+            self.check_accessor(
+                &positions,
+                ".attributes.POSITION",
+                &[DataType::F32],
+                Dimensions::Vec3,
+            )?;
+        }
+        if let Some(indices) = primitive.indices() {
+            self.check_accessor(
+                &indices,
+                ".indices",
+                &[DataType::U8, DataType::U16, DataType::U32],
+                Dimensions::Scalar,
+            )?;
+        }
         let reader =
             primitive.reader(|buffer| self.buffers.get(buffer.index()).map(|data| &data.0[..]));
         let Some(positions) = reader.read_positions() else {
@@ -683,6 +766,16 @@ impl SceneBuilder<'_> {
             .pbr_metallic_roughness()
             .base_color_texture()
             .map(|info| info.tex_coord());
+        if let Some(set) = texture_set
+            && let Some(coordinates) = primitive.get(&Semantic::TexCoords(set))
+        {
+            self.check_accessor(
+                &coordinates,
+                &format!(".attributes.TEXCOORD_{set}"),
+                &[DataType::F32, DataType::U8, DataType::U16],
+                Dimensions::Vec2,
+            )?;
+        }
         let texture_coordinates: Vec<Vec2> =
             match texture_set.and_then(|set| reader.read_tex_coords(set)) {
                 Some(coordinates) => coordinates.into_f32().map(Vec2::from_array).collect(),

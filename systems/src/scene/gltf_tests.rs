@@ -552,3 +552,67 @@ fn malformed_headers_and_documents_that_upset_the_gltf_crate_are_errors() {
         );
     }
 }
+
+#[test]
+fn accessors_the_gltf_crate_would_misread_are_errors_naming_the_primitive() {
+    let directory = tempfile::tempdir().unwrap();
+    let path = write_house(directory.path());
+    let house: Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let primitive = &house["meshes"][0]["primitives"][0];
+    let index = |value: &Value| value.as_u64().unwrap() as usize;
+    let indices = index(&primitive["indices"]);
+    let positions = index(&primitive["attributes"]["POSITION"]);
+    let texture_coordinates = index(&primitive["attributes"]["TEXCOORD_0"]);
+    let position_view = index(&house["accessors"][positions]["bufferView"]);
+    let edited = |edit: &dyn Fn(&mut Value)| {
+        let mut document = house.clone();
+        edit(&mut document);
+        document
+    };
+    // Float indices hit an `unreachable!` in the crate's reader (found by the coverage-guided
+    // fuzzer); the others made it panic on a debug assertion or an index, or read past the
+    // elements, depending on the build.
+    for (document, field, expected) in [
+        (
+            edited(&|document| document["accessors"][indices]["componentType"] = json!(5126)),
+            "indices",
+            "Scalar elements of [U8, U16, U32], found Scalar of F32",
+        ),
+        (
+            edited(&|document| document["accessors"][texture_coordinates]["type"] = json!("VEC3")),
+            "attributes.TEXCOORD_0",
+            "Vec2 elements",
+        ),
+        (
+            edited(&|document| document["bufferViews"][position_view]["byteStride"] = json!(4)),
+            "attributes.POSITION",
+            "a stride of at least 12 bytes, found 4 elements and a stride of 4",
+        ),
+        (
+            edited(&|document| document["accessors"][indices]["count"] = json!(0)),
+            "indices",
+            "at least one element",
+        ),
+        (
+            edited(&|document| document["accessors"][positions]["count"] = json!(1_000_000)),
+            "attributes.POSITION",
+            "1000000 elements do not fit in bufferView",
+        ),
+        (
+            edited(&|document| {
+                document["bufferViews"][position_view]["byteOffset"] = json!(1_000_000)
+            }),
+            "attributes.POSITION",
+            "ends past its buffer",
+        ),
+    ] {
+        std::fs::write(&path, document.to_string()).unwrap();
+        let message = load_error(path.clone());
+        assert!(
+            message.contains(&path.display().to_string())
+                && message.contains(&format!("mesh.primitives[0].{field}"))
+                && message.contains(expected),
+            "{message}"
+        );
+    }
+}
