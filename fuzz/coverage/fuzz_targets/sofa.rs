@@ -1,0 +1,4 @@
+//! libFuzzer over vxn-fuzz's `sofa` target.
+#![no_main]
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| vxn_fuzz_coverage::fuzz_one("sofa", data));
