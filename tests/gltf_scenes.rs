@@ -284,17 +284,8 @@ fn a_glb_written_by_trimesh_loads_navigates_and_renders() {
     )
     .unwrap();
     assert!(unseen.episodes.iter().all(|episode| episode.scene == 1));
-    support::assert_success(&support::vxn_engine(
-        &["run".as_ref(), scenario_path.as_os_str()],
-        "2",
-    ));
-    let report: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(directory.path().join("run/report.json")).unwrap())
-            .unwrap();
-    let rows = report["results"]
-        .as_array()
-        .expect("the report has result rows");
-    assert_eq!(rows.len(), 8, "{report}");
+    let rows = support::run_report_rows(&scenario_path, &directory.path().join("run"));
+    assert_eq!(rows.len(), 8, "{rows:?}");
     for row in rows {
         assert_eq!(row["SR"], 1.0, "{row}");
         assert_eq!(row["episodes"], 4, "{row}");

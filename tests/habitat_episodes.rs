@@ -484,24 +484,15 @@ fn run_evaluates_habitat_files_with_the_oracle_at_full_success() {
     Fixture::new(directory.path());
     let scenario_path = directory.path().join("habitat.toml");
     std::fs::write(&scenario_path, scenario_text(directory.path())).unwrap();
-    support::assert_success(&support::vxn_engine(
-        &["run".as_ref(), scenario_path.as_os_str()],
-        "2",
-    ));
-    let report: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(directory.path().join("run/report.json")).unwrap())
-            .unwrap();
-    let rows = report["results"]
-        .as_array()
-        .expect("the report has result rows");
+    let rows = support::run_report_rows(&scenario_path, &directory.path().join("run"));
     // One row per task, each over the episodes of its fixture: 2, 2, 2 and 1.
-    assert_eq!(rows.len(), 4, "{report}");
+    assert_eq!(rows.len(), 4, "{rows:?}");
     let mut episodes: Vec<u64> = rows
         .iter()
         .map(|row| row["episodes"].as_u64().unwrap())
         .collect();
     episodes.sort_unstable();
-    assert_eq!(episodes, [1, 2, 2, 2], "{report}");
+    assert_eq!(episodes, [1, 2, 2, 2], "{rows:?}");
     for row in rows {
         assert_eq!(row["SR"], 1.0, "{row}");
     }

@@ -173,6 +173,20 @@ pub fn assert_success(output: &Output) {
     );
 }
 
+/// Runs `vxn-engine run SCENARIO` on 2 threads, which must succeed, and returns the result rows
+/// of the report it writes under `output` (the scenario's output directory).
+// Every test binary includes this module; not all of them run scenarios.
+#[allow(dead_code)]
+pub fn run_report_rows(scenario: &Path, output: &Path) -> Vec<serde_json::Value> {
+    assert_success(&vxn_engine(&["run".as_ref(), scenario.as_os_str()], "2"));
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(output.join("report.json")).unwrap()).unwrap();
+    report["results"]
+        .as_array()
+        .unwrap_or_else(|| panic!("the report has no result rows: {report}"))
+        .clone()
+}
+
 /// Every file under `directory` with its bytes, by path relative to it.
 // Every test binary includes this module; not all of them look at outputs.
 #[allow(dead_code)]
