@@ -121,8 +121,15 @@ impl ConfigChecks {
         }
     }
 
-    /// A finite number within `min..=max`.
+    /// A finite number within `min..=max`. A value that an `f32` holds exactly (most settings
+    /// are `f32`) is compared with the bounds rounded to `f32` too, so that a setting written as
+    /// a bound (`cell_size = 0.01`, stored as the `f32` just below 0.01) is within it.
     pub fn number(&mut self, key: &str, value: f64, min: f64, max: f64) {
+        let (min, max) = if f64::from(value as f32) == value {
+            (f64::from(min as f32), f64::from(max as f32))
+        } else {
+            (min, max)
+        };
         if !(value.is_finite() && value >= min && value <= max) {
             self.fail(
                 key,
@@ -220,6 +227,8 @@ mod tests {
     #[test]
     fn checks_keep_the_first_failure_and_print_f32_values_as_written() {
         let mut checks = ConfigChecks::default();
+        // A setting at a bound is within it, though its f32 lies below the bound's f64.
+        checks.number("cell_size", f64::from(0.01f32), 0.01, 1.0);
         checks.number("cell_size", f64::from(0.3f32), 0.5, 1.0);
         checks.count("steps", 0, 1, 10);
         let error = checks.finish().unwrap_err();
