@@ -81,6 +81,10 @@ pub(crate) struct Blockage {
     pub normal: Vec2,
 }
 
+/// The most cells a grid may have (an 819 m square floor at the default 10 cm cells): beyond
+/// it the grid's per-cell data would take gigabytes.
+const MAX_GRID_CELLS: usize = 1 << 26;
+
 impl NavigationGrid {
     /// Builds the grid from the scene's triangle mesh alone (labels are not used, so loaded
     /// scenes work the same as generated ones). The grid covers the extent of the floor
@@ -103,6 +107,20 @@ impl NavigationGrid {
             Some(bounds) => GridLayout::covering(bounds, config.cell_size),
             None => GridLayout::empty(config.cell_size),
         };
+        if layout
+            .columns
+            .checked_mul(layout.rows)
+            .is_none_or(|cells| cells > MAX_GRID_CELLS)
+        {
+            return Err(ConfigError::new(
+                "cell_size",
+                format!(
+                    "the floor of scene {:?} would take {} × {} cells of {} m, more than the \
+                     {MAX_GRID_CELLS} a grid may have; use larger cells",
+                    scene.name, layout.columns, layout.rows, config.cell_size
+                ),
+            ));
+        }
         let plan = FloorRaster::from_mesh(&scene.mesh, &layout, body, config.max_climb);
         let (islands, island_cells) = label_islands(&layout, &plan.navigable);
         Ok(NavigationGrid {
@@ -658,6 +676,20 @@ mod tests {
         assert_eq!(
             above_the_body.unwrap_err().key.as_deref(),
             Some("max_climb")
+        );
+        // A floor 900 m across at 1 cm cells would be 8.1 billion cells (found by fuzzing: the
+        // cell count overflowed its multiplication); it is refused before anything is allocated.
+        let vast = NavigationGrid::from_scene(
+            &scene(&[floor(Vec2::ZERO, Vec2::new(900.0, 900.0))]),
+            &body,
+            &config(0.01, 0.05),
+        )
+        .unwrap_err();
+        assert_eq!(vast.key.as_deref(), Some("cell_size"));
+        assert!(
+            vast.message.contains("90000 × 90000 cells of 0.01 m"),
+            "{}",
+            vast.message
         );
     }
 }

@@ -141,6 +141,10 @@ impl SceneSource for GltfScene {
     }
 }
 
+/// The widest scene the loader takes, metres along x or z: a building, not a city. Wider ones
+/// are mostly files in other units, and their navigation grids would not fit in memory.
+const MAX_SCENE_SPAN: f32 = 1000.0;
+
 /// The bytes that start every binary glTF file, and the size of its header (magic, version,
 /// length).
 const GLB_MAGIC: &[u8; 4] = b"glTF";
@@ -919,6 +923,15 @@ impl SceneBuilder<'_> {
                 (min.min(floor_point), max.max(floor_point))
             },
         );
+        let span = max - min;
+        if span.max_element() > MAX_SCENE_SPAN {
+            return Err(fail(format!(
+                "spans {} × {} m on the floor; scenes wider than {MAX_SCENE_SPAN} m are not \
+                 supported (glTF positions are metres: is the file in centimetres or \
+                 millimetres?)",
+                span.x, span.y
+            )));
+        }
         Ok(Scene {
             name: source.name.clone(),
             split: source.split,

@@ -616,3 +616,25 @@ fn accessors_the_gltf_crate_would_misread_are_errors_naming_the_primitive() {
         );
     }
 }
+
+#[test]
+fn a_scene_wider_than_a_building_is_an_error_that_suggests_its_units() {
+    // A floor 2 km long, as a 20 m house written in centimetres would be were it 100 times
+    // smaller; the navigation grid's cell count overflowed on such a file (found by fuzzing).
+    let directory = tempfile::tempdir().unwrap();
+    let path = directory.path().join("vast.gltf");
+    write_gltf(
+        &path,
+        &[floor_square([0.0, 0.0], [2000.0, 10.0], 0.0, None)],
+        &[node("ground", Some(0))],
+        json!([]),
+        None,
+    );
+    let message = load_error(path.clone());
+    assert!(
+        message.contains(&path.display().to_string())
+            && message.contains("spans 2000 × 10 m")
+            && message.contains("centimetres"),
+        "{message}"
+    );
+}
