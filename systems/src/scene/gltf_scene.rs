@@ -102,6 +102,7 @@ impl SceneSource for GltfScene {
             mesh: TriangleMesh::default(),
             rooms: Vec::new(),
             objects: Vec::new(),
+            added_nodes: vec![false; document.nodes().len()],
         };
         let scene = document
             .default_scene()
@@ -109,7 +110,7 @@ impl SceneSource for GltfScene {
             .ok_or_else(|| invalid("scenes".into(), "expected at least one scene".into()))?;
         for node in scene.nodes() {
             builder
-                .add_node(&node, builder.up, None)
+                .add_node(&node, builder.up, None, 0)
                 .map_err(|(key, message)| invalid(key, message))?;
         }
         let wall_height = match extras_object(scene.extras()).remove("vxn_wall_height") {
@@ -539,7 +540,13 @@ struct SceneBuilder<'a> {
     rooms: Vec<(RoomType, Rect)>,
     /// Per object instance: its category and the bounds of its triangles so far.
     objects: Vec<(ObjectCategory, Vec3, Vec3)>,
+    /// Per node of the document: whether it has been added.
+    added_nodes: Vec<bool>,
 }
+
+/// The deepest node the loader follows: real scenes nest a few levels, and a deeper chain
+/// would exhaust the stack of the recursive walk.
+const MAX_NODE_DEPTH: usize = 256;
 
 /// What a node's triangles belong to.
 #[derive(Clone, Copy, Debug)]
@@ -550,16 +557,34 @@ enum Owner {
 }
 
 impl SceneBuilder<'_> {
-    /// Adds `node` and its descendants, `parent` being the world transform of its parent and
-    /// `inherited` what its parent's triangles belong to.
+    /// Adds `node`, `depth` levels below the scene's roots, and its descendants, `parent` being
+    /// the world transform of its parent and `inherited` what its parent's triangles belong
+    /// to. A node reached twice (glTF 2.0 nodes form disjoint trees; the gltf crate does not
+    /// check it, and a cycle would recurse forever) or too deep is an error.
     fn add_node(
         &mut self,
         node: &gltf::Node,
         parent: Mat4,
         inherited: Option<Owner>,
+        depth: usize,
     ) -> Result<(), (String, String)> {
         let within_node =
             |(key, message): (String, String)| (format!("nodes[{}].{key}", node.index()), message);
+        let place = format!("nodes[{}]", node.index());
+        if std::mem::replace(&mut self.added_nodes[node.index()], true) {
+            return Err((
+                place,
+                "is reached twice in the scene's node tree (a cycle, or a node with two \
+                 parents); glTF 2.0 nodes form disjoint trees"
+                    .into(),
+            ));
+        }
+        if depth > MAX_NODE_DEPTH {
+            return Err((
+                place,
+                format!("lies more than {MAX_NODE_DEPTH} levels deep in the node tree"),
+            ));
+        }
         let transform = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
         let own_label = match node
             .name()
@@ -605,7 +630,7 @@ impl SceneBuilder<'_> {
             }
         }
         for child in node.children() {
-            self.add_node(&child, transform, owner)?;
+            self.add_node(&child, transform, owner, depth + 1)?;
         }
         Ok(())
     }

@@ -638,3 +638,44 @@ fn a_scene_wider_than_a_building_is_an_error_that_suggests_its_units() {
         "{message}"
     );
 }
+
+#[test]
+fn node_trees_with_cycles_shared_children_or_great_depth_are_errors() {
+    // A node among its own descendants sent the walk round for ever until the stack overflowed
+    // (found by coverage-guided fuzzing).
+    let directory = tempfile::tempdir().unwrap();
+    let path = write_house(directory.path());
+    let house: Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let node_count = house["nodes"].as_array().unwrap().len();
+    // write_house's node 5 ("Group") has the child 6 ("seat_mesh").
+    let mut cycle = house.clone();
+    cycle["nodes"][6]["children"] = json!([5]);
+    let mut shared_child = house.clone();
+    shared_child["nodes"][3]["children"] = json!([6]);
+    let mut chain = house;
+    let first_link = node_count;
+    let links = 300;
+    for link in 0..links {
+        let mut value = json!({"name": format!("link_{link}")});
+        if link + 1 < links {
+            value["children"] = json!([first_link + link + 1]);
+        }
+        chain["nodes"].as_array_mut().unwrap().push(value);
+    }
+    chain["scenes"][0]["nodes"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!(first_link));
+    for (document, expected) in [
+        (cycle, "`nodes[5]`: is reached twice"),
+        (shared_child, "`nodes[6]`: is reached twice"),
+        (chain, "levels deep in the node tree"),
+    ] {
+        std::fs::write(&path, document.to_string()).unwrap();
+        let message = load_error(path.clone());
+        assert!(
+            message.contains(&path.display().to_string()) && message.contains(expected),
+            "{message}"
+        );
+    }
+}
