@@ -12,9 +12,9 @@ use vxn_components::{ConfigError, ObjectInstance, SUB_VIEW_COUNT, SUB_VIEW_SPACI
 use super::observation_cache::{ObservationCache, ResponseKey, SpectrogramKey};
 use super::{
     AcousticScene, AcousticsConfig, BinauralResponse, CellBlend, GridPoint, HeadModel,
-    InterpolationMode, ListeningConfig, ListeningGrid, ListeningScratch, RoomResponse, SoundBank,
-    SphericalHead, TimeAlignment, interpolate_cell, render_binaural_directions,
-    room_impulse_response, room_impulse_responses,
+    InterpolationMode, ListeningConfig, ListeningGrid, ListeningScratch, SoundBank, SphericalHead,
+    TimeAlignment, interpolate_cell, render_binaural_directions, room_impulse_response,
+    room_impulse_responses,
 };
 
 /// How far above the top of a sounding object's bounding box its sound is emitted, metres.
@@ -375,31 +375,23 @@ impl AudioObserver {
                 }
             }
         }
-        let computed: Vec<(BTreeSet<ResponseKey>, Vec<RoomResponse>)> = missing
-            .into_values()
-            .map(|keys| {
-                let first = keys.first().expect("groups are not empty");
-                let points: Vec<Vec3> = keys
-                    .iter()
-                    .map(|key| self.grid.position(key.point))
-                    .collect();
-                let responses = room_impulse_responses(
-                    &scenes[first.scene as usize],
-                    &self.acoustics,
-                    first.source_position(),
-                    &points,
-                );
-                (keys, responses)
-            })
-            .collect();
-        // One eviction for the batch's new responses: each makes a pass over the whole cache.
-        let incoming = computed
-            .iter()
-            .flat_map(|(_, responses)| responses)
-            .map(ObservationCache::response_bytes)
-            .sum();
-        self.cache.make_room(incoming);
-        for (keys, responses) in computed {
+        // Each source's responses are cached as soon as they are computed, room made for them
+        // first: holding a whole batch's new responses beside a full cache would raise the peak
+        // of memory by the batch's misses, most when every slot starts an episode at once.
+        for keys in missing.into_values() {
+            let first = keys.first().expect("groups are not empty");
+            let points: Vec<Vec3> = keys
+                .iter()
+                .map(|key| self.grid.position(key.point))
+                .collect();
+            let responses = room_impulse_responses(
+                &scenes[first.scene as usize],
+                &self.acoustics,
+                first.source_position(),
+                &points,
+            );
+            self.cache
+                .make_room(responses.iter().map(ObservationCache::response_bytes).sum());
             for (key, response) in keys.into_iter().zip(responses) {
                 self.cache.insert_response(key, response);
             }

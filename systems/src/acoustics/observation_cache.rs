@@ -68,6 +68,12 @@ pub(crate) struct ObservationCache {
     bound_bytes: usize,
     used_bytes: usize,
     batch: u64,
+    /// The entries older than the current batch when it first had to evict, most recently used
+    /// first, so that the least recently used is popped from the end: one sort serves every
+    /// eviction of a batch. An entry used again since is skipped when popped.
+    eviction_order: Vec<(u64, EntryKey)>,
+    /// Whether `eviction_order` has been sorted for the current batch.
+    eviction_order_is_current: bool,
     responses: HashMap<ResponseKey, Entry<RoomResponse>>,
     /// Stored at half precision (a relative rounding of at most 2⁻¹¹), halving the memory of
     /// the entries that dominate the cache.
@@ -80,6 +86,8 @@ impl ObservationCache {
             bound_bytes,
             used_bytes: 0,
             batch: 0,
+            eviction_order: Vec::new(),
+            eviction_order_is_current: false,
             responses: HashMap::new(),
             spectrograms: HashMap::new(),
         }
@@ -88,6 +96,7 @@ impl ObservationCache {
     /// Starts a new batch of uses.
     pub fn start_batch(&mut self) {
         self.batch += 1;
+        self.eviction_order_is_current = false;
     }
 
     /// Bytes the entries hold.
@@ -149,45 +158,62 @@ impl ObservationCache {
     /// `incoming_bytes` more fit the bound (or only the current batch's entries remain), and
     /// gives back the evicted spectrograms' buffers for the new entries to reuse: a cache at
     /// its bound then holds its memory instead of freeing and allocating it again every batch.
+    /// A batch may make room several times, as it computes its entries part by part.
     pub fn make_room(&mut self, incoming_bytes: usize) -> Vec<Vec<f16>> {
-        let fits = |used_bytes: usize| used_bytes + incoming_bytes <= self.bound_bytes;
         let mut spare_buffers = Vec::new();
-        if fits(self.used_bytes) {
+        let batch = self.batch;
+        if self.used_bytes + incoming_bytes <= self.bound_bytes {
             return spare_buffers;
         }
-        let batch = self.batch;
-        let older = |last_used: u64| last_used < batch;
-        let mut candidates: Vec<(u64, EntryKey)> = self
-            .responses
-            .iter()
-            .filter(|(_, entry)| older(entry.last_used))
-            .map(|(key, entry)| (entry.last_used, EntryKey::Response(*key)))
-            .chain(
-                self.spectrograms
-                    .iter()
-                    .filter(|(_, entry)| older(entry.last_used))
-                    .map(|(key, entry)| (entry.last_used, EntryKey::Spectrogram(*key))),
-            )
-            .collect();
-        candidates.sort_unstable();
-        for (_, key) in candidates {
-            if fits(self.used_bytes) {
+        if !self.eviction_order_is_current {
+            self.sort_eviction_order();
+        }
+        while self.used_bytes + incoming_bytes > self.bound_bytes {
+            let Some((_, key)) = self.eviction_order.pop() else {
                 break;
-            }
-            let freed = match key {
-                EntryKey::Response(key) => self.responses.remove(&key).map(|entry| entry.bytes),
-                EntryKey::Spectrogram(key) => self.spectrograms.remove(&key).map(|entry| {
-                    spare_buffers.push(entry.value);
-                    entry.bytes
-                }),
             };
-            self.used_bytes -= freed.expect("candidates are cached");
+            // An entry used by this batch after the sort stays, and so does one evicted already.
+            let freed = match key {
+                EntryKey::Response(key) => {
+                    remove_older(&mut self.responses, &key, batch).map(|entry| entry.bytes)
+                }
+                EntryKey::Spectrogram(key) => remove_older(&mut self.spectrograms, &key, batch)
+                    .map(|entry| {
+                        spare_buffers.push(entry.value);
+                        entry.bytes
+                    }),
+            };
+            self.used_bytes -= freed.unwrap_or(0);
         }
         spare_buffers
     }
 
+    /// Sorts the entries older than the current batch into [`Self::eviction_order`].
+    fn sort_eviction_order(&mut self) {
+        let batch = self.batch;
+        let older = |last_used: u64| last_used < batch;
+        self.eviction_order.clear();
+        self.eviction_order.extend(
+            self.responses
+                .iter()
+                .filter(|(_, entry)| older(entry.last_used))
+                .map(|(key, entry)| (entry.last_used, EntryKey::Response(*key)))
+                .chain(
+                    self.spectrograms
+                        .iter()
+                        .filter(|(_, entry)| older(entry.last_used))
+                        .map(|(key, entry)| (entry.last_used, EntryKey::Spectrogram(*key))),
+                ),
+        );
+        self.eviction_order
+            .sort_unstable_by(|first, second| second.cmp(first));
+        self.eviction_order_is_current = true;
+    }
+
     /// Drops every entry.
     pub fn clear(&mut self) {
+        self.eviction_order.clear();
+        self.eviction_order_is_current = false;
         self.responses.clear();
         self.spectrograms.clear();
         self.used_bytes = 0;
@@ -198,6 +224,19 @@ fn touch<K: Eq + Hash, T>(map: &mut HashMap<K, Entry<T>>, key: &K, batch: u64) -
     map.get_mut(key)
         .map(|entry| entry.last_used = batch)
         .is_some()
+}
+
+/// Removes the entry of `key` when it is cached and was last used before `batch`.
+fn remove_older<K: Eq + Hash, T>(
+    map: &mut HashMap<K, Entry<T>>,
+    key: &K,
+    batch: u64,
+) -> Option<Entry<T>> {
+    if map.get(key)?.last_used < batch {
+        map.remove(key)
+    } else {
+        None
+    }
 }
 
 /// Inserts an entry of `bytes` (its overhead included) and gives the growth of the used bytes.
@@ -274,5 +313,32 @@ mod tests {
         }
         assert_eq!(cache.entry_counts(), (0, 5));
         assert_eq!(cache.used_bytes(), 5 * entry_bytes);
+    }
+
+    #[test]
+    fn a_batch_that_makes_room_twice_keeps_what_it_used_between() {
+        let values = 1000;
+        let entry_bytes = ObservationCache::spectrogram_bytes(values);
+        let mut cache = ObservationCache::new(4 * entry_bytes);
+        for x in 0..4 {
+            cache.start_batch();
+            insert(&mut cache, x, values);
+        }
+        // The first room evicts entry 0, the least recently used. Entry 1, next in line, is then
+        // used by the same batch, so the second room passes over it and evicts entry 2.
+        cache.start_batch();
+        insert(&mut cache, 10, values);
+        assert!(cache.spectrogram(&key(0)).is_none());
+        assert!(cache.touch_spectrogram(&key(1)));
+        insert(&mut cache, 11, values);
+        assert!(cache.spectrogram(&key(1)).is_some());
+        assert!(cache.spectrogram(&key(2)).is_none());
+        assert!(cache.spectrogram(&key(3)).is_some());
+        assert_eq!(cache.used_bytes(), 4 * entry_bytes);
+        // The next batch sorts again: entry 3 is now the least recently used.
+        cache.start_batch();
+        insert(&mut cache, 12, values);
+        assert!(cache.spectrogram(&key(3)).is_none());
+        assert_eq!(cache.entry_counts(), (0, 4));
     }
 }
