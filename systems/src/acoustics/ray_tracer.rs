@@ -14,10 +14,15 @@ use super::{AcousticScene, AcousticsConfig, BAND_COUNT, BandValues, EnergyEnvelo
 /// do not depend on how rayon schedules the tasks.
 const RAYS_PER_TASK: u32 = 16;
 
-/// Tasks run in parallel at a time (a wave) hold partial envelopes of at most this many bytes
-/// together; their partial envelopes are then added up in task order. This bounds the memory of
-/// the partial envelopes for many listeners.
-const WAVE_BYTES: usize = 64 << 20;
+/// Tasks run in parallel at a time (a wave) hold partial envelopes of at most about this many
+/// bytes together; their partial envelopes are then added up in task order. This bounds the
+/// memory of the partial envelopes for many listeners, whose peak would otherwise depend on how
+/// many listeners share a source in one batch.
+const WAVE_BYTES: usize = 16 << 20;
+
+/// The fewest tasks of a wave per thread, so that every thread has work while the wave's
+/// slowest task finishes.
+const MIN_TASKS_PER_THREAD: usize = 2;
 
 /// Directions along which the visible part of the listener sphere is measured.
 const VOLUME_DIRECTIONS: u32 = 256;
@@ -42,6 +47,19 @@ pub(crate) fn late_tails(
     source: Vec3,
     listeners: &[Vec3],
 ) -> Vec<EnergyEnvelope> {
+    late_tails_in_waves(scene, config, source, listeners, WAVE_BYTES)
+}
+
+/// [`late_tails`] with waves of partial envelopes of about `wave_bytes`. The partial envelopes
+/// are added up in task order whatever the waves, so the tails do not depend on `wave_bytes`
+/// or on the number of threads.
+fn late_tails_in_waves(
+    scene: &AcousticScene,
+    config: &AcousticsConfig,
+    source: Vec3,
+    listeners: &[Vec3],
+    wave_bytes: usize,
+) -> Vec<EnergyEnvelope> {
     let bin_count = (config.max_duration_seconds / config.histogram_bin_seconds).ceil() as usize;
     // The listeners' envelopes one after the other, then the energy the rays carry at the start
     // of each bin.
@@ -49,8 +67,9 @@ pub(crate) fn late_tails(
     if config.ray_count > 0 && scene.triangle_count() > 0 && !listeners.is_empty() {
         let tracer = RayTracer::new(scene, config, source, listeners, bin_count);
         let task_count = config.ray_count.div_ceil(RAYS_PER_TASK);
-        let tasks_per_wave =
-            (WAVE_BYTES / (band_energy.len() * size_of::<BandValues>())).max(2) as u32;
+        let tasks_per_wave = (wave_bytes / (band_energy.len() * size_of::<BandValues>()))
+            .max(MIN_TASKS_PER_THREAD * rayon::current_num_threads())
+            .min(task_count as usize) as u32;
         for wave in (0..task_count).step_by(tasks_per_wave as usize) {
             let partial_envelopes: Vec<Vec<BandValues>> = (wave..(wave + tasks_per_wave)
                 .min(task_count))
@@ -508,6 +527,31 @@ fn lambert_direction(rng: &mut Pcg64Mcg, normal: Vec3) -> Vec3 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::acoustics::test_rooms::RoomBuilder;
+
+    #[test]
+    fn tails_do_not_depend_on_how_many_tasks_a_wave_holds() {
+        let scene = AcousticScene::from_scene(&RoomBuilder::furnished_room()).unwrap();
+        let config = AcousticsConfig {
+            ray_count: 200,
+            ..AcousticsConfig::default()
+        };
+        let listeners: Vec<Vec3> = (0..6)
+            .map(|index| Vec3::new(1.0 + 0.4 * index as f32, 1.5, 2.0))
+            .collect();
+        let source = Vec3::new(3.2, 1.0, 1.1);
+        // One wave of every task against waves of the fewest tasks.
+        let whole = late_tails_in_waves(&scene, &config, source, &listeners, usize::MAX);
+        let smallest = late_tails_in_waves(&scene, &config, source, &listeners, 0);
+        assert!(whole.iter().any(|tail| {
+            tail.band_energy
+                .iter()
+                .any(|bands| bands.iter().any(|&energy| energy > 0.0))
+        }));
+        for (whole, smallest) in whole.iter().zip(&smallest) {
+            assert_eq!(whole.band_energy, smallest.band_energy);
+        }
+    }
 
     #[test]
     fn lambert_directions_leave_the_surface_with_mean_cosine_two_thirds() {
