@@ -68,12 +68,12 @@ pub(crate) struct ObservationCache {
     bound_bytes: usize,
     used_bytes: usize,
     batch: u64,
-    /// The entries older than the current batch when it first had to evict, most recently used
-    /// first, so that the least recently used is popped from the end: one sort serves every
-    /// eviction of a batch. An entry used again since is skipped when popped.
+    /// The entries older than batch `eviction_order_batch` when it first had to evict, most
+    /// recently used first, so that the least recently used is popped from the end: one sort
+    /// serves every eviction of a batch. An entry used again since is skipped when popped.
     eviction_order: Vec<(u64, EntryKey)>,
-    /// Whether `eviction_order` has been sorted for the current batch.
-    eviction_order_is_current: bool,
+    /// The batch `eviction_order` was sorted in; 0, before the first batch, when none was.
+    eviction_order_batch: u64,
     responses: HashMap<ResponseKey, Entry<RoomResponse>>,
     /// Stored at half precision (a relative rounding of at most 2⁻¹¹), halving the memory of
     /// the entries that dominate the cache.
@@ -87,7 +87,7 @@ impl ObservationCache {
             used_bytes: 0,
             batch: 0,
             eviction_order: Vec::new(),
-            eviction_order_is_current: false,
+            eviction_order_batch: 0,
             responses: HashMap::new(),
             spectrograms: HashMap::new(),
         }
@@ -96,7 +96,6 @@ impl ObservationCache {
     /// Starts a new batch of uses.
     pub fn start_batch(&mut self) {
         self.batch += 1;
-        self.eviction_order_is_current = false;
     }
 
     /// Bytes the entries hold.
@@ -165,7 +164,7 @@ impl ObservationCache {
         if self.used_bytes + incoming_bytes <= self.bound_bytes {
             return spare_buffers;
         }
-        if !self.eviction_order_is_current {
+        if self.eviction_order_batch != batch {
             self.sort_eviction_order();
         }
         while self.used_bytes + incoming_bytes > self.bound_bytes {
@@ -207,13 +206,12 @@ impl ObservationCache {
         );
         self.eviction_order
             .sort_unstable_by(|first, second| second.cmp(first));
-        self.eviction_order_is_current = true;
+        self.eviction_order_batch = batch;
     }
 
     /// Drops every entry.
     pub fn clear(&mut self) {
         self.eviction_order.clear();
-        self.eviction_order_is_current = false;
         self.responses.clear();
         self.spectrograms.clear();
         self.used_bytes = 0;

@@ -570,19 +570,17 @@ impl SceneBuilder<'_> {
     ) -> Result<(), (String, String)> {
         let within_node =
             |(key, message): (String, String)| (format!("nodes[{}].{key}", node.index()), message);
-        let place = format!("nodes[{}]", node.index());
+        let fail = |message: String| Err((format!("nodes[{}]", node.index()), message));
         if std::mem::replace(&mut self.added_nodes[node.index()], true) {
-            return Err((
-                place,
+            return fail(
                 "is reached twice in the scene's node tree (a cycle, or a node with two \
                  parents); glTF 2.0 nodes form disjoint trees"
                     .into(),
-            ));
+            );
         }
         if depth > MAX_NODE_DEPTH {
-            return Err((
-                place,
-                format!("lies more than {MAX_NODE_DEPTH} levels deep in the node tree"),
+            return fail(format!(
+                "lies more than {MAX_NODE_DEPTH} levels deep in the node tree"
             ));
         }
         let transform = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
