@@ -583,14 +583,19 @@ impl Simulator {
                     self.shapes,
                 )?
             };
-            let columns: Vec<_> = columns
+            // Each column split into its rows by numpy's own iteration, which costs a fraction
+            // of indexing it row by row: about 300 episodes end in a step of bench-core.
+            let columns = columns
                 .into_iter()
-                .map(|(name, column)| (PyString::intern(py, name), column))
-                .collect();
+                .map(|(name, column)| {
+                    let rows = column.try_iter()?.collect::<PyResult<Vec<_>>>()?;
+                    Ok((PyString::intern(py, name), rows))
+                })
+                .collect::<PyResult<Vec<_>>>()?;
             for (row, &(slot, _)) in ended.iter().enumerate() {
                 let observation = PyDict::new(py);
-                for (name, column) in &columns {
-                    observation.set_item(name, column.get_item(row)?)?;
+                for (name, rows) in &columns {
+                    observation.set_item(name, &rows[row])?;
                 }
                 final_observations[slot] = observation.into_any().unbind();
             }
