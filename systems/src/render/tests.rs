@@ -648,10 +648,15 @@ fn moller_trumbore(triangle: &[DVec3; 3], origin: DVec3, direction: DVec3) -> Op
 fn panorama_pixels_equal_single_rays_through_the_hierarchy() {
     let scene = house(5);
     let raycaster = SceneRaycaster::new(&scene);
-    let resolution = 32;
     let mut caster = ViewCaster::default();
     let (mut pixels, mut disagreements) = (0, 0);
-    for camera in room_cameras(&scene) {
+    // Views traced in tiles of 4 × 4 (up to 32²) and of 8 × 8 pixels, each with tiles cut by
+    // the image's edge at 18² and 44².
+    for (camera, resolution) in room_cameras(&scene)
+        .into_iter()
+        .zip([18, 32, 44].iter().cycle())
+    {
+        let resolution = *resolution;
         for sub_view in [0, 4, 7] {
             let view = ViewCamera::of_sub_view(&camera, sub_view, 1.0);
             caster.cast(&raycaster.bvh, &view, resolution, f32::INFINITY);

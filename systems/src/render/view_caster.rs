@@ -5,10 +5,19 @@ use crate::triangle_bvh::{
     Child, EMPTY_CHILD, MIN_HIT_DISTANCE, NODE_WIDTH, OriginTriangle, TriangleBvh, WideNode,
 };
 
-/// Pixels per side of the square tiles whose rays are traced together.
-const TILE_SIZE: usize = 8;
-/// Rays per tile.
-const TILE_RAYS: usize = TILE_SIZE * TILE_SIZE;
+/// The largest view traced in tiles of 4 × 4 pixels; larger views use tiles of 8 × 8. A tile's
+/// frustum spans the angle its pixels span, so at 32² an 8 × 8 tile is as wide as a 16 × 16 one
+/// at 64² and reaches many triangles that few of its rays hit. Measured with `vxn-engine bench`
+/// (rays/s): at 32², 4 × 4 tiles trace about 1.4 times as fast as 8 × 8 tiles; at 64², 8 × 8
+/// tiles are faster, 16 × 16 tiles slower.
+const LARGEST_VIEW_OF_SMALL_TILES: usize = 32;
+/// Pixels per side of the blocks a tile's rays are tested in: a triangle is tested against the
+/// rays of the blocks that may see it.
+const BLOCK_SIDE: usize = 4;
+/// Rays per block; a block's lanes are consecutive.
+const BLOCK_RAYS: usize = BLOCK_SIDE * BLOCK_SIDE;
+/// Blocks in the largest tile.
+const MAX_BLOCKS: usize = 4;
 /// The triangle of a pixel whose ray hit nothing.
 pub(crate) const NO_TRIANGLE: u32 = u32::MAX;
 
@@ -27,8 +36,9 @@ pub(crate) struct PixelHit {
 /// once per tile, front to back, culling boxes that lie outside the pyramid or beyond the
 /// farthest hit of the tile so far. At a leaf, each triangle is first seen from the origin as
 /// three edge planes; their dot products with a ray of image-plane point `(x, y)` are affine in
-/// `(x, y)`, which rejects triangles missing the whole tile with a few operations and tests the
-/// 64 rays in one branch-free loop the compiler vectorises. Because every ray direction has unit
+/// `(x, y)`, which rejects triangles missing the whole tile, then each of its 4 × 4 blocks,
+/// with a few operations and tests the rays of the blocks left in branch-free loops the
+/// compiler vectorises. Because every ray direction has unit
 /// component along the optical axis, the hit parameter is the pixel's depth.
 #[derive(Debug, Default)]
 pub(crate) struct ViewCaster {
@@ -37,15 +47,19 @@ pub(crate) struct ViewCaster {
     pub hits: Vec<PixelHit>,
 }
 
-/// The rays of one tile and their nearest hits so far, lane `row * TILE_SIZE + column`.
-struct Tile {
-    x: [f32; TILE_RAYS],
-    y: [f32; TILE_RAYS],
-    depth: [f32; TILE_RAYS],
-    triangle: [u32; TILE_RAYS],
+/// The rays of one tile of `SIDE` × `SIDE` pixels (`RAYS` = `SIDE`² lanes) and their nearest
+/// hits so far, block by block (see [`Tile::lane`]).
+struct Tile<const SIDE: usize, const RAYS: usize> {
+    x: [f32; RAYS],
+    y: [f32; RAYS],
+    depth: [f32; RAYS],
+    triangle: [u32; RAYS],
     /// Image-plane extent of the tile's pixel centres.
     x_range: [f32; 2],
     y_range: [f32; 2],
+    /// Image-plane extent of each block's lanes.
+    block_x_ranges: [[f32; 2]; MAX_BLOCKS],
+    block_y_ranges: [[f32; 2]; MAX_BLOCKS],
     /// The largest depth of any of the tile's rays: nothing beyond can change the tile.
     farthest: f32,
 }
@@ -71,6 +85,26 @@ impl ViewCaster {
         resolution: usize,
         max_depth: f32,
     ) {
+        if resolution <= LARGEST_VIEW_OF_SMALL_TILES {
+            self.cast_in_tiles::<4, 16>(bvh, camera, resolution, max_depth);
+        } else {
+            self.cast_in_tiles::<8, 64>(bvh, camera, resolution, max_depth);
+        }
+    }
+
+    /// [`ViewCaster::cast`] in tiles of `SIDE` × `SIDE` pixels (`RAYS` = `SIDE`²).
+    #[inline(always)]
+    fn cast_in_tiles<const SIDE: usize, const RAYS: usize>(
+        &mut self,
+        bvh: &TriangleBvh,
+        camera: &ViewCamera,
+        resolution: usize,
+        max_depth: f32,
+    ) {
+        const {
+            assert!(RAYS == SIDE * SIDE && SIDE.is_multiple_of(BLOCK_SIDE));
+            assert!((SIDE / BLOCK_SIDE) * (SIDE / BLOCK_SIDE) <= MAX_BLOCKS);
+        };
         self.hits.clear();
         self.hits.resize(
             resolution * resolution,
@@ -79,11 +113,11 @@ impl ViewCaster {
                 triangle: NO_TRIANGLE,
             },
         );
-        for first_row in (0..resolution).step_by(TILE_SIZE) {
-            for first_column in (0..resolution).step_by(TILE_SIZE) {
-                let rows = TILE_SIZE.min(resolution - first_row);
-                let columns = TILE_SIZE.min(resolution - first_column);
-                let mut tile = Tile::new(
+        for first_row in (0..resolution).step_by(SIDE) {
+            for first_column in (0..resolution).step_by(SIDE) {
+                let rows = SIDE.min(resolution - first_row);
+                let columns = SIDE.min(resolution - first_column);
+                let mut tile = Tile::<SIDE, RAYS>::new(
                     camera,
                     resolution,
                     [first_row, first_column],
@@ -93,7 +127,7 @@ impl ViewCaster {
                 self.trace(bvh, camera, &mut tile);
                 for row in 0..rows {
                     for column in 0..columns {
-                        let lane = row * TILE_SIZE + column;
+                        let lane = Tile::<SIDE, RAYS>::lane(row, column);
                         self.hits[(first_row + row) * resolution + first_column + column] =
                             PixelHit {
                                 depth: tile.depth[lane],
@@ -107,7 +141,12 @@ impl ViewCaster {
 
     /// Traverses the hierarchy with one tile's rays.
     #[inline(always)]
-    fn trace(&mut self, bvh: &TriangleBvh, camera: &ViewCamera, tile: &mut Tile) {
+    fn trace<const SIDE: usize, const RAYS: usize>(
+        &mut self,
+        bvh: &TriangleBvh,
+        camera: &ViewCamera,
+        tile: &mut Tile<SIDE, RAYS>,
+    ) {
         let frustum = Frustum::new(camera, tile);
         self.stack.clear();
         self.stack.push((0, 0.0));
@@ -143,7 +182,19 @@ impl ViewCaster {
     }
 }
 
-impl Tile {
+impl<const SIDE: usize, const RAYS: usize> Tile<SIDE, RAYS> {
+    /// Blocks per side of the tile.
+    const BLOCKS_PER_SIDE: usize = SIDE / BLOCK_SIDE;
+    const BLOCKS: usize = Self::BLOCKS_PER_SIDE * Self::BLOCKS_PER_SIDE;
+
+    /// The lane of the tile's pixel at (`row`, `column`): block by block, row-major within a
+    /// block, so that each block's rays are one slice.
+    #[inline(always)]
+    fn lane(row: usize, column: usize) -> usize {
+        let block = (row / BLOCK_SIDE) * Self::BLOCKS_PER_SIDE + column / BLOCK_SIDE;
+        block * BLOCK_RAYS + (row % BLOCK_SIDE) * BLOCK_SIDE + column % BLOCK_SIDE
+    }
+
     #[inline(always)]
     fn new(
         camera: &ViewCamera,
@@ -153,10 +204,10 @@ impl Tile {
         max_depth: f32,
     ) -> Self {
         let mut tile = Tile {
-            x: [0.0; TILE_RAYS],
-            y: [0.0; TILE_RAYS],
-            depth: [0.0; TILE_RAYS],
-            triangle: [NO_TRIANGLE; TILE_RAYS],
+            x: [0.0; RAYS],
+            y: [0.0; RAYS],
+            depth: [0.0; RAYS],
+            triangle: [NO_TRIANGLE; RAYS],
             x_range: [
                 camera.column_x(first_column, resolution),
                 camera.column_x(first_column + columns - 1, resolution),
@@ -165,17 +216,26 @@ impl Tile {
                 camera.row_y(first_row + rows - 1, resolution),
                 camera.row_y(first_row, resolution),
             ],
+            block_x_ranges: [[f32::INFINITY, f32::NEG_INFINITY]; MAX_BLOCKS],
+            block_y_ranges: [[f32::INFINITY, f32::NEG_INFINITY]; MAX_BLOCKS],
             farthest: max_depth,
         };
-        for row in 0..TILE_SIZE {
-            for column in 0..TILE_SIZE {
-                let lane = row * TILE_SIZE + column;
+        for row in 0..SIDE {
+            for column in 0..SIDE {
+                let lane = Self::lane(row, column);
                 // Lanes past the image's edge repeat the last pixel and never hit (depth 0).
-                tile.x[lane] = camera.column_x(first_column + column.min(columns - 1), resolution);
-                tile.y[lane] = camera.row_y(first_row + row.min(rows - 1), resolution);
+                let x = camera.column_x(first_column + column.min(columns - 1), resolution);
+                let y = camera.row_y(first_row + row.min(rows - 1), resolution);
+                tile.x[lane] = x;
+                tile.y[lane] = y;
                 if row < rows && column < columns {
                     tile.depth[lane] = max_depth;
                 }
+                let block = lane / BLOCK_RAYS;
+                let [x_min, x_max] = &mut tile.block_x_ranges[block];
+                (*x_min, *x_max) = (x_min.min(x), x_max.max(x));
+                let [y_min, y_max] = &mut tile.block_y_ranges[block];
+                (*y_min, *y_max) = (y_min.min(y), y_max.max(y));
             }
         }
         tile
@@ -195,40 +255,58 @@ impl Tile {
             return;
         };
         // Each edge's dot product with the ray of (x, y) is constant + x · along_x + y · along_y.
-        let mut coefficients = [[0.0f32; 3]; 3];
-        for (edge, coefficient) in seen.edges.iter().zip(&mut coefficients) {
-            *coefficient = [
+        let coefficients = seen.edges.map(|edge| {
+            [
                 edge.dot(frustum.forward),
                 edge.dot(frustum.right),
                 edge.dot(frustum.up),
-            ];
-            let [constant, along_x, along_y] = *coefficient;
-            let largest = constant
-                + (along_x * self.x_range[0]).max(along_x * self.x_range[1])
-                + (along_y * self.y_range[0]).max(along_y * self.y_range[1]);
-            if largest < 0.0 {
-                return;
-            }
+            ]
+        });
+        // Whether any ray of a rectangle of image-plane points can be inside all three edges.
+        // The bound is the value at one corner, summed in the order the ray loop sums, so a
+        // rejected rectangle holds no ray the loop would find inside.
+        let may_see = |x_range: [f32; 2], y_range: [f32; 2]| {
+            coefficients.iter().all(|&[constant, along_x, along_y]| {
+                constant
+                    + (along_x * x_range[0]).max(along_x * x_range[1])
+                    + (along_y * y_range[0]).max(along_y * y_range[1])
+                    >= 0.0
+            })
+        };
+        if !may_see(self.x_range, self.y_range) {
+            return;
         }
         let [[a0, b0, c0], [a1, b1, c1], [a2, b2, c2]] = coefficients;
         let volume = seen.volume;
-        // Written over iterators with a minimum rather than three comparisons, which the
-        // compiler turns into vector instructions for all lanes.
         let mut hits = 0u32;
-        let lanes = self.x.iter().zip(&self.y);
-        let nearest = self.depth.iter_mut().zip(&mut self.triangle);
-        for ((x, y), (nearest_depth, nearest_triangle)) in lanes.zip(nearest) {
-            let e0 = a0 + b0 * x + c0 * y;
-            let e1 = a1 + b1 * x + c1 * y;
-            let e2 = a2 + b2 * x + c2 * y;
-            let depth = volume / (e0 + e1 + e2);
-            let inside = e0.min(e1).min(e2) >= 0.0;
-            let hit = inside & (depth > MIN_HIT_DISTANCE) & (depth < *nearest_depth);
-            *nearest_depth = if hit { depth } else { *nearest_depth };
-            // A bit mask rather than a conditional keeps the integer lanes in vector registers.
-            let mask = u32::from(hit).wrapping_neg();
-            *nearest_triangle = (*nearest_triangle & !mask) | (triangle & mask);
-            hits |= u32::from(hit);
+        for block in 0..Self::BLOCKS {
+            // A tile of one block was tested whole just above.
+            if Self::BLOCKS > 1 && !may_see(self.block_x_ranges[block], self.block_y_ranges[block])
+            {
+                continue;
+            }
+            let block_lanes = block * BLOCK_RAYS..(block + 1) * BLOCK_RAYS;
+            // Written over iterators with a minimum rather than three comparisons, which the
+            // compiler turns into vector instructions for all lanes.
+            let lanes = self.x[block_lanes.clone()]
+                .iter()
+                .zip(&self.y[block_lanes.clone()]);
+            let nearest = self.depth[block_lanes.clone()]
+                .iter_mut()
+                .zip(&mut self.triangle[block_lanes]);
+            for ((x, y), (nearest_depth, nearest_triangle)) in lanes.zip(nearest) {
+                let e0 = a0 + b0 * x + c0 * y;
+                let e1 = a1 + b1 * x + c1 * y;
+                let e2 = a2 + b2 * x + c2 * y;
+                let depth = volume / (e0 + e1 + e2);
+                let inside = e0.min(e1).min(e2) >= 0.0;
+                let hit = inside & (depth > MIN_HIT_DISTANCE) & (depth < *nearest_depth);
+                *nearest_depth = if hit { depth } else { *nearest_depth };
+                // A bit mask rather than a conditional keeps the integer lanes in vector registers.
+                let mask = u32::from(hit).wrapping_neg();
+                *nearest_triangle = (*nearest_triangle & !mask) | (triangle & mask);
+                hits |= u32::from(hit);
+            }
         }
         if hits != 0 {
             self.farthest = self.depth.iter().copied().fold(0.0, f32::max);
@@ -238,7 +316,10 @@ impl Tile {
 
 impl Frustum {
     #[inline(always)]
-    fn new(camera: &ViewCamera, tile: &Tile) -> Self {
+    fn new<const SIDE: usize, const RAYS: usize>(
+        camera: &ViewCamera,
+        tile: &Tile<SIDE, RAYS>,
+    ) -> Self {
         let (forward, right, up) = (camera.forward, camera.right, camera.up);
         let [x_min, x_max] = tile.x_range;
         let [y_min, y_max] = tile.y_range;
