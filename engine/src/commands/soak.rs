@@ -34,8 +34,9 @@ const MIN_SAMPLES: u32 = 10;
 const WARMUP_SHARE: f64 = 0.1;
 
 /// The share of its bound at which the audio cache counts as full: it evicts before an entry
-/// would pass the bound, so it stays a little below it.
-const FULL_CACHE_SHARE: f64 = 0.95;
+/// would pass the bound, so it stays below it by less than an entry (kilobytes). At 95 % a
+/// 256 MiB cache still grew by 13 MiB after warm-up.
+const FULL_CACHE_SHARE: f64 = 0.99;
 
 /// The largest growth of peak resident memory after warm-up that passes, as a share.
 pub const MAX_PEAK_RSS_GROWTH: f64 = 0.02;
@@ -572,7 +573,8 @@ mod tests {
         let verdict = soak_verdict(&samples, AGENTS, 60.0);
         assert_eq!(verdict.warm_at_seconds, Some(120.0));
         assert!((verdict.peak_rss_growth.unwrap() - 0.105).abs() < 1e-12);
-        samples[2].audio_cache.as_mut().unwrap().bytes = 90 << 20;
+        // A cache 2 % below its bound is still filling.
+        samples[2].audio_cache.as_mut().unwrap().bytes = 98 << 20;
         let verdict = soak_verdict(&samples, AGENTS, 60.0);
         assert_eq!(verdict.warm_at_seconds, Some(180.0));
         assert!((verdict.peak_rss_growth.unwrap() - 0.005 / 1.1).abs() < 1e-12);
