@@ -31,15 +31,15 @@ pub(crate) struct PixelHit {
 
 /// Casts every pixel ray of a sub-view through a [`TriangleBvh`].
 ///
-/// The rays of a sub-view share their origin, so they are traced in tiles of 8 × 8: a tile's
-/// rays fill a pyramid bounded by four planes through the origin, and the hierarchy is traversed
-/// once per tile, front to back, culling boxes that lie outside the pyramid or beyond the
-/// farthest hit of the tile so far. At a leaf, each triangle is first seen from the origin as
-/// three edge planes; their dot products with a ray of image-plane point `(x, y)` are affine in
-/// `(x, y)`, which rejects triangles missing the whole tile, then each of its 4 × 4 blocks,
-/// with a few operations and tests the rays of the blocks left in branch-free loops the
-/// compiler vectorises. Because every ray direction has unit
-/// component along the optical axis, the hit parameter is the pixel's depth.
+/// The rays of a sub-view share their origin, so they are traced in square tiles of 4 × 4 or
+/// 8 × 8 pixels (see [`LARGEST_VIEW_OF_SMALL_TILES`]): a tile's rays fill a pyramid bounded by
+/// four planes through the origin, and the hierarchy is traversed once per tile, front to back,
+/// culling boxes that lie outside the pyramid or beyond the farthest hit of the tile so far. At a
+/// leaf, each triangle is first seen from the origin as three edge planes; their dot products
+/// with a ray of image-plane point `(x, y)` are affine in `(x, y)`, which rejects triangles
+/// missing the whole tile, then each of its 4 × 4 blocks, with a few operations and tests the
+/// rays of the blocks left in branch-free loops the compiler vectorises. Because every ray
+/// direction has unit component along the optical axis, the hit parameter is the pixel's depth.
 #[derive(Debug, Default)]
 pub(crate) struct ViewCaster {
     stack: Vec<(u32, f32)>,
