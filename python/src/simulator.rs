@@ -583,7 +583,7 @@ impl Simulator {
                     self.shapes,
                 )?
             };
-            // Each column split into its rows by numpy's own iteration, which costs a fraction
+            // Each column is split into its rows by numpy's own iteration, which costs a fraction
             // of indexing it row by row: about 300 episodes end in a step of bench-core.
             let columns = columns
                 .into_iter()
