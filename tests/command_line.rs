@@ -379,7 +379,7 @@ fn the_audio_command_puts_the_target_on_the_side_it_is() {
         // 1–2 m away: the side of a near source shows in the steady state too. How much depends
         // on how much the room around the listener reverberates: the aim of 3 dB holds
         // in some rooms (3.4 dB in the spine house this test used before the layout families)
-        // but not in this one (0.6 dB), so the check is the side alone, mirrored below.
+        // but not in this one (1.6 dB), so the check is the side alone, mirrored below.
         let distance = listener["source_distance_metres"].as_f64().unwrap();
         assert!((1.0..=2.0).contains(&distance), "{listener}");
         let high_band = listener["broadband_high_band_left_over_right_db"]
@@ -434,20 +434,29 @@ fn the_acoustics_command_measures_furnished_rooms_like_homes() {
             .map(|band| cells[2 + 2 * band].parse().unwrap())
             .collect()
     };
-    for room_type in ["bedroom", "bathroom", "kitchen", "living_room", "hallway"] {
+    // With rugs on the hard floors and curtains at the outside walls, every room type rings as
+    // furnished homes do (0.3–0.8 s) from 250 Hz up; 125 Hz is shorter, because plasterboard on
+    // studs absorbs the lowest octave.
+    for room_type in [
+        "bedroom",
+        "bathroom",
+        "kitchen",
+        "living_room",
+        "dining_room",
+        "hallway",
+        "office",
+        "laundry_room",
+    ] {
+        let medians = medians(room_type);
+        assert!(medians[0] > 0.1 && medians[0] < 0.8, "{stdout}");
         assert!(
-            medians(room_type).iter().all(|&t| t > 0.1 && t < 3.0),
-            "{stdout}"
+            medians[1..].iter().all(|t| (0.3..=0.8).contains(t)),
+            "{room_type}: {stdout}"
         );
     }
-    // Carpeted, with a bed: a bedroom rings as furnished homes do from 250 Hz up.
-    let bedroom = medians("bedroom");
-    assert!(
-        bedroom[1..].iter().all(|&t| (0.3..=0.8).contains(&t)),
-        "{stdout}"
-    );
-    // A tiled bathroom rings longer than a carpeted bedroom in every band from 250 Hz up.
-    let bathroom = medians("bathroom");
+    // A bathroom with its tiles and a bath rug rings longer than a carpeted bedroom in every
+    // band from 250 Hz up.
+    let (bathroom, bedroom) = (medians("bathroom"), medians("bedroom"));
     assert!(
         (1..6).all(|band| bathroom[band] > bedroom[band]),
         "{stdout}"

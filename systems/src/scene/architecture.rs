@@ -8,6 +8,23 @@ use super::mesh_builder::{BoundingBox, Face, MeshBuilder, Placement};
 
 /// Coordinates closer than this are the same wall line or breakpoint, metres.
 const SAME_POINT: f32 = 1e-4;
+/// The bare floor between a rug and each wall: this share of the room's shorter side, within
+/// [`RUG_MARGIN_RANGE`], so that a runner lies down a hallway and a wide rug under a dining table.
+const RUG_MARGIN_SHARE: f32 = 0.25;
+/// The least and most bare floor between a rug and each wall, metres.
+const RUG_MARGIN_RANGE: (f32, f32) = (0.3, 0.7);
+/// Rugs narrower than this are not laid, metres.
+const RUG_MIN_WIDTH: f32 = 0.4;
+/// Curtains hang this far in front of an outside wall's face, metres.
+const CURTAIN_OFFSET: f32 = 0.005;
+/// The height of a curtain's hem above the floor, metres; its rail is at the doors' head.
+const CURTAIN_HEM: f32 = 0.05;
+/// The bare wall left at each end of an outside wall beside its curtain, metres.
+const CURTAIN_END_MARGIN: f32 = 0.4;
+/// The widest curtain, metres: a window's pair of drapes, half drawn.
+const CURTAIN_MAX_WIDTH: f32 = 1.2;
+/// Outside walls with room for less than this are left without a curtain, metres.
+const CURTAIN_MIN_WIDTH: f32 = 0.6;
 
 /// One side of a room's cell: a piece of wall centre line with the room on one side.
 struct CellEdge {
@@ -35,9 +52,13 @@ struct WallSpan {
     open_end: bool,
 }
 
-/// Adds the floors, ceilings and walls of a house to `mesh`. Walls are closed boxes centred on
-/// the cells' edges, painted on each side with the paint of the room there (`wall_paints`, by
-/// room) or rendered outside; door openings are cut out of them with a lintel above.
+/// Adds the floors, ceilings and walls of a house to `mesh`, with the soft furnishings that make
+/// its rooms sound like homes. Walls are closed boxes centred on the cells' edges, painted on
+/// each side with the paint of the room there (`wall_paints`, by room) or rendered outside; door
+/// openings are cut out of them with a lintel above. Hard floors have a rug in their middle
+/// ([`Surface::rug_of`]), cut into the floor so the floor stays flat, and every room's outside
+/// walls have a curtain, as at a window (labelled wall: none of the object categories is a
+/// curtain).
 pub(crate) fn build_architecture(
     plan: &FloorPlan,
     wall_paints: &[Surface],
@@ -51,7 +72,17 @@ pub(crate) fn build_architecture(
     };
     for room in &plan.rooms {
         let floor = label(SemanticClass::Floor, Surface::floor_of(room.room_type));
-        mesh.quad(horizontal_quad(room.bounds, 0.0, true), floor);
+        let rug = Surface::rug_of(room.room_type).zip(rug_rect(room.bounds));
+        match rug {
+            Some((rug, rect)) => {
+                for bare in frame_around(room.bounds, rect) {
+                    mesh.quad(horizontal_quad(bare, 0.0, true), floor);
+                }
+                let rug = label(SemanticClass::Floor, rug);
+                mesh.quad(horizontal_quad(rect, 0.0, true), rug);
+            }
+            None => mesh.quad(horizontal_quad(room.bounds, 0.0, true), floor),
+        }
         let ceiling = label(SemanticClass::Ceiling, Surface::ceiling_of(room.room_type));
         mesh.quad(
             horizontal_quad(room.bounds, config.wall_height, false),
@@ -92,7 +123,81 @@ pub(crate) fn build_architecture(
             };
             mesh.cuboid(&Placement::IDENTITY, BoundingBox::new(min, max), labels);
         }
+        if let Some(corners) = curtain(&span, config) {
+            mesh.quad(corners, label(SemanticClass::Wall, Surface::Curtain));
+        }
     }
+}
+
+/// The rug of a room's floor: the floor inset from every wall by a margin that grows with the
+/// room, or none if that leaves too narrow a strip.
+fn rug_rect(room: Rect) -> Option<Rect> {
+    let (least, most) = RUG_MARGIN_RANGE;
+    let margin = (RUG_MARGIN_SHARE * room.size().min_element()).clamp(least, most);
+    let rug = Rect::new(room.min + margin, room.max - margin);
+    (rug.size().min_element() >= RUG_MIN_WIDTH).then_some(rug)
+}
+
+/// The four strips of `outer` around `inner`, which lies inside it: the full-depth strips at
+/// either end along x, and the strips before and beyond `inner` along z between them.
+fn frame_around(outer: Rect, inner: Rect) -> [Rect; 4] {
+    [
+        Rect::new(outer.min, Vec2::new(inner.min.x, outer.max.y)),
+        Rect::new(Vec2::new(inner.max.x, outer.min.y), outer.max),
+        Rect::new(
+            Vec2::new(inner.min.x, outer.min.y),
+            Vec2::new(inner.max.x, inner.min.y),
+        ),
+        Rect::new(
+            Vec2::new(inner.min.x, inner.max.y),
+            Vec2::new(inner.max.x, outer.max.y),
+        ),
+    ]
+}
+
+/// The corners of the curtain on an outside wall span (a room on one side only), facing the
+/// room and centred on the span, or none for inside walls and walls too short for one. Outside
+/// walls have no doors, so the curtain covers no opening.
+fn curtain(span: &WallSpan, config: &HouseConfig) -> Option<[Vec3; 4]> {
+    let room_on_positive_side = match (span.positive_side, span.negative_side) {
+        (Some(_), None) => true,
+        (None, Some(_)) => false,
+        _ => return None,
+    };
+    let width = (span.end - span.start - 2.0 * CURTAIN_END_MARGIN).min(CURTAIN_MAX_WIDTH);
+    if width < CURTAIN_MIN_WIDTH {
+        return None;
+    }
+    let middle = 0.5 * (span.start + span.end);
+    let (start, end) = (middle - 0.5 * width, middle + 0.5 * width);
+    let to_face = 0.5 * config.wall_thickness + CURTAIN_OFFSET;
+    let line = if room_on_positive_side {
+        span.line + to_face
+    } else {
+        span.line - to_face
+    };
+    let point = |along: f32, y: f32| {
+        if span.along_x {
+            Vec3::new(along, y, line)
+        } else {
+            Vec3::new(line, y, along)
+        }
+    };
+    let (hem, rail) = (CURTAIN_HEM, DOOR_HEIGHT);
+    let corners = [
+        point(start, hem),
+        point(end, hem),
+        point(end, rail),
+        point(start, rail),
+    ];
+    // These corners wind counter-clockwise seen from +z for a span along x, and from -x for
+    // one along z; the curtain faces the room.
+    let winds_toward_room = span.along_x == room_on_positive_side;
+    Some(if winds_toward_room {
+        corners
+    } else {
+        [corners[0], corners[3], corners[2], corners[1]]
+    })
 }
 
 /// The four corners of a horizontal rectangle at height `y`, wound to face up or down.

@@ -54,6 +54,9 @@ pub(crate) enum Surface {
     BasketWicker,
     Chrome,
     StainlessSteel,
+    AreaRug,
+    BathRug,
+    Curtain,
 }
 
 // Random-incidence absorption coefficients per octave band, 125–4000 Hz, of the surfaces of
@@ -76,6 +79,9 @@ const SOLID_WOOD_PANEL: [f32; 6] = [0.10, 0.07, 0.05, 0.04, 0.04, 0.04];
 /// A heavy carpet on a foam or hair-felt underlay, wall to wall: the row "Carpet, heavy, on
 /// 40-oz hairfelt or foam rubber".
 const CARPET_ON_UNDERLAY: [f32; 6] = [0.08, 0.24, 0.57, 0.69, 0.71, 0.73];
+/// A heavy carpet laid straight on a hard floor, with no underlay (a bath rug): the row
+/// "Carpet, heavy, on concrete".
+const CARPET_ON_CONCRETE: [f32; 6] = [0.02, 0.06, 0.14, 0.37, 0.60, 0.65];
 /// Glazed ceramic tile, porcelain, enamel, stone and bare metal (hard, non-porous surfaces):
 /// the row "Marble or glazed tile".
 const GLAZED_TILE: [f32; 6] = [0.01, 0.01, 0.01, 0.01, 0.02, 0.02];
@@ -85,8 +91,8 @@ const LINOLEUM_OR_RUBBER: [f32; 6] = [0.02, 0.03, 0.03, 0.03, 0.03, 0.02];
 /// Upholstered seating and beds (fabric or leather over foam; a mattress under its duvet):
 /// the row "Seats, fabric-upholstered, empty".
 const UPHOLSTERED_SEATING: [f32; 6] = [0.49, 0.66, 0.80, 0.88, 0.82, 0.70];
-/// Heavy draped cloth (towels, hanging clothes): the row "Medium velour, 14 oz/yd², draped to
-/// half area".
+/// Heavy draped cloth (curtains, towels, hanging clothes): the row "Medium velour, 14 oz/yd²,
+/// draped to half area", the table's row for curtains hung in folds.
 const DRAPED_FABRIC: [f32; 6] = [0.07, 0.31, 0.49, 0.75, 0.70, 0.60];
 /// Thin fabric flat against a surface (a painting's canvas): the row "Light velour, 10 oz/yd²,
 /// hung straight, in contact with wall".
@@ -106,7 +112,7 @@ const OPEN_WOOD_STRUCTURE: [f32; 6] = [0.15, 0.19, 0.22, 0.39, 0.38, 0.30];
 
 impl Surface {
     /// Every surface, in palette order.
-    pub const ALL: [Surface; 50] = [
+    pub const ALL: [Surface; 53] = [
         Self::BathroomTile,
         Self::KitchenTile,
         Self::LaundryTile,
@@ -157,6 +163,9 @@ impl Surface {
         Self::BasketWicker,
         Self::Chrome,
         Self::StainlessSteel,
+        Self::AreaRug,
+        Self::BathRug,
+        Self::Curtain,
     ];
 
     /// The wall paints rooms choose from.
@@ -198,6 +207,18 @@ impl Surface {
         match room_type {
             RoomType::Office => Self::AcousticCeiling,
             _ => Self::GypsumCeiling,
+        }
+    }
+
+    /// The rug laid in the middle of a room type's hard floor, if any: an area rug on a pad in
+    /// the dining room, kitchen and hallway (a runner there), a bath rug in the wet rooms.
+    /// Living rooms and bedrooms are carpeted wall to wall, and the office's acoustic ceiling
+    /// already damps it as much as a rug would.
+    pub fn rug_of(room_type: RoomType) -> Option<Surface> {
+        match room_type {
+            RoomType::DiningRoom | RoomType::Kitchen | RoomType::Hallway => Some(Self::AreaRug),
+            RoomType::Bathroom | RoomType::LaundryRoom => Some(Self::BathRug),
+            RoomType::LivingRoom | RoomType::Bedroom | RoomType::Office => None,
         }
     }
 
@@ -544,6 +565,27 @@ impl Surface {
                 stripes(0.01, 0.1),
                 GLAZED_TILE,
                 0.05,
+            ),
+            Self::AreaRug => (
+                "area_rug",
+                [0.45, 0.14, 0.12],
+                stripes(0.3, 0.35),
+                CARPET_ON_UNDERLAY,
+                0.2,
+            ),
+            Self::BathRug => (
+                "bath_rug",
+                [0.80, 0.80, 0.74],
+                stripes(0.08, 0.15),
+                CARPET_ON_CONCRETE,
+                0.2,
+            ),
+            Self::Curtain => (
+                "curtain_velour",
+                [0.40, 0.42, 0.58],
+                stripes(0.12, 0.3),
+                DRAPED_FABRIC,
+                0.7,
             ),
         };
         Material {
