@@ -9,6 +9,7 @@ use vxn_components::{
 use rand::SeedableRng;
 
 use super::furniture_placer::OBSTRUCTION_HEIGHT;
+use super::materials::Surface;
 use super::mesh_builder::{Axis, BoundingBox, MeshBuilder, Placement};
 use super::room_program::{Group, room_program};
 use super::zoned_layout::generate_zoned_layout;
@@ -682,6 +683,58 @@ fn library_rejects_duplicate_names_and_reports_failing_sources() {
     let broken = SceneLibrary::load(&[house("a"), Box::new(Broken)]);
     let message = broken.expect_err("the broken source fails").to_string();
     assert!(message.contains("broken.glb"), "{message}");
+}
+
+/// The material of the upward floor triangle at y = 0 under the floor-plane point, if any.
+fn floor_material_under(scene: &Scene, point: Vec2) -> Option<vxn_components::MaterialId> {
+    let origin = Vec3::new(point.x, 1.0, point.y);
+    (0..scene.mesh.triangles.len()).find_map(|index| {
+        let triangle = scene.mesh.triangle(index);
+        let label = scene.mesh.labels[index];
+        let under = label.class == SemanticClass::Floor
+            && normal_of(triangle).y > 0.0
+            && ray_hit(origin, Vec3::NEG_Y, triangle).is_some_and(|d| (d - 1.0).abs() < 1e-4);
+        under.then_some(label.material)
+    })
+}
+
+#[test]
+fn curtains_hang_on_outside_walls_facing_their_rooms_and_rugs_lie_on_hard_floors() {
+    let config = HouseConfig::default();
+    for seed in SEEDS {
+        let scene = house(&config, seed);
+        let mut curtained_rooms = Vec::new();
+        for index in 0..scene.mesh.triangles.len() {
+            if scene.mesh.labels[index].material != Surface::Curtain.id() {
+                continue;
+            }
+            let triangle = scene.mesh.triangle(index);
+            assert_eq!(scene.mesh.labels[index].class, SemanticClass::Wall);
+            assert!(triangle.iter().all(|v| v.y > 0.0 && v.y <= DOOR_HEIGHT));
+            let normal = normal_of(triangle).normalize();
+            assert!(normal.y.abs() < 1e-5, "seed {seed}: {normal}");
+            let centroid = (triangle[0] + triangle[1] + triangle[2]) / 3.0;
+            // In front is the room; a wall's thickness behind is outside the house.
+            let front = (centroid + 0.05 * normal).xz();
+            let behind = (centroid - config.wall_thickness * normal).xz();
+            let room = scene.room_at(front);
+            assert!(room.is_some(), "seed {seed}: a curtain faces no room");
+            assert!(!in_a_cell(&scene, &config, behind), "seed {seed}");
+            curtained_rooms.extend(room);
+        }
+        assert!(!curtained_rooms.is_empty(), "seed {seed}: no curtain");
+        for room in &scene.rooms {
+            let expected = match Surface::rug_of(room.room_type) {
+                Some(rug) if room.bounds.size().min_element() >= 1.1 => rug,
+                _ => Surface::floor_of(room.room_type),
+            };
+            let middle = floor_material_under(&scene, room.bounds.center());
+            assert_eq!(middle, Some(expected.id()), "seed {seed}: {room:?}");
+            let corner = room.bounds.min + 0.1;
+            let floor = Surface::floor_of(room.room_type).id();
+            assert_eq!(floor_material_under(&scene, corner), Some(floor));
+        }
+    }
 }
 
 #[test]
