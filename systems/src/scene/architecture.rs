@@ -52,6 +52,18 @@ struct WallSpan {
     open_end: bool,
 }
 
+impl WallSpan {
+    /// For a span on the house's outline (a room on one side only), whether that room is on the
+    /// positive side; `None` for a wall between two rooms.
+    fn outline_room_side(&self) -> Option<bool> {
+        match (self.positive_side, self.negative_side) {
+            (Some(_), None) => Some(true),
+            (None, Some(_)) => Some(false),
+            _ => None,
+        }
+    }
+}
+
 /// Adds the floors, ceilings and walls of a house to `mesh`, with the soft furnishings that make
 /// its rooms sound like homes. Walls are closed boxes centred on the cells' edges, painted on
 /// each side with the paint of the room there (`wall_paints`, by room) or rendered outside; door
@@ -134,7 +146,7 @@ pub(crate) fn build_architecture(
 fn rug_rect(room: Rect) -> Option<Rect> {
     let (least, most) = RUG_MARGIN_RANGE;
     let margin = (RUG_MARGIN_SHARE * room.size().min_element()).clamp(least, most);
-    let rug = Rect::new(room.min + margin, room.max - margin);
+    let rug = room.expanded(-margin);
     (rug.size().min_element() >= RUG_MIN_WIDTH).then_some(rug)
 }
 
@@ -159,11 +171,7 @@ fn frame_around(outer: Rect, inner: Rect) -> [Rect; 4] {
 /// room and centred on the span, or none for inside walls and walls too short for one. Outside
 /// walls have no doors, so the curtain covers no opening.
 fn curtain(span: &WallSpan, config: &HouseConfig) -> Option<[Vec3; 4]> {
-    let room_on_positive_side = match (span.positive_side, span.negative_side) {
-        (Some(_), None) => true,
-        (None, Some(_)) => false,
-        _ => return None,
-    };
+    let room_on_positive_side = span.outline_room_side()?;
     let width = (span.end - span.start - 2.0 * CURTAIN_END_MARGIN).min(CURTAIN_MAX_WIDTH);
     if width < CURTAIN_MIN_WIDTH {
         return None;
@@ -313,7 +321,7 @@ fn split_line(edges: &[CellEdge], spans: &mut Vec<WallSpan>) {
 /// (L-shaped and courtyard outlines), without poking out of a face.
 fn wall_pieces(span: &WallSpan, plan: &FloorPlan, config: &HouseConfig) -> Vec<(f32, f32, f32)> {
     let half = 0.5 * config.wall_thickness;
-    let on_outline = span.along_x && (span.positive_side.is_none() || span.negative_side.is_none());
+    let on_outline = span.along_x && span.outline_room_side().is_some();
     let end_offset = if on_outline { half } else { -half };
     let start = if span.open_start {
         span.start - end_offset
